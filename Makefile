@@ -1,0 +1,44 @@
+# topowrestle — the two commands a newcomer needs are `make run` and `make test`.
+# Every target sets up what it needs first; a second run only redoes what changed.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+PY_STAMP := $(VENV)/.installed
+
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+.PHONY: help setup run test lint bench clean
+
+help:
+	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
+	@echo "make test   set up, then ruff and every test"
+	@echo "make bench  set up, then print the benchmark figures"
+	@echo "make clean  remove the virtualenv and build outputs"
+
+# The virtualenv is rebuilt only when the lock file or the project metadata change.
+$(PY_STAMP): requirements.lock pyproject.toml
+	@test -x $(BIN)/python || { echo ">> creating $(VENV)"; $(PYTHON) -m venv $(VENV); }
+	@echo ">> installing pinned Python dependencies (requirements.lock)"
+	@$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.lock
+	@$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
+	@touch $@
+
+setup: $(PY_STAMP)
+
+run: setup
+	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)
+
+lint: setup
+	@$(BIN)/ruff check server tests bench
+
+test: lint
+	@$(BIN)/python -m pytest
+
+bench: setup
+	@$(BIN)/topowrestle bench
+
+clean:
+	rm -rf $(VENV) client_web/node_modules client_web/dist
