@@ -1,6 +1,7 @@
 """The 42-DOF wrestler: skeleton data, forward kinematics and analytic Jacobians."""
 
 import copy
+import itertools
 import json
 
 import numpy as np
@@ -74,7 +75,7 @@ def test_chains_are_connected_and_run_root_to_end_effector(skeleton, chain):
     np.testing.assert_allclose(seg[1:, 0], seg[:-1, 1], atol=1e-12)
     # Root → end effector: every DOF that moves a segment also moves the next one down the chain.
     moved_by = np.abs(skeleton.segment_jacobian(q)[skeleton.chains[chain]]).sum(axis=(1, 2)) > 0
-    for parent, child in zip(moved_by[:-1], moved_by[1:], strict=True):
+    for parent, child in itertools.pairwise(moved_by):
         assert np.all(child[parent]) and child.sum() > parent.sum()
     ends = [skeleton.end_effector(skeleton.pose(q), e) for e in skeleton.end_effectors]
     if chain != "torso":

@@ -141,6 +141,16 @@ class Skeleton:
         self.masses = np.array([float(s["mass"]) for s in segs])
         self.n_segments = len(segs)
 
+        #: (dof,) bool: the trunk — the root's pitch and roll and the DOFs of the frames carrying the
+        #: abdomen and chest segments. ``posture_dofs``: indices a posture may hold (all but the root's
+        #: position and heading, which belong to the placement).
+        trunk_frames = {self.segment_frames[self.segment_names.index(n)] for n in ("abdomen", "chest")
+                        if n in self.segment_names}
+        self.trunk_dofs = np.zeros(self.dof, bool)
+        self.trunk_dofs[[4, 5]] = True
+        for f in trunk_frames:
+            self.trunk_dofs[list(frames[f].dofs)] = True
+        self.posture_dofs = np.r_[4, 5, 6:self.dof]
         self.chains = {name: np.array([self.segment_index[s] for s in names]) for name, names in spec["chains"].items()}
         self.end_effectors = {name: self.segment_index[s] for name, s in spec["end_effectors"].items()}
 
@@ -156,9 +166,8 @@ class Skeleton:
         for fi, frame in enumerate(frames):
             dof_frame[list(frame.dofs)] = fi
         self.dof_frame = dof_frame
-        self._moves = np.array(
-            [[dof_frame[k] in ancestors[self.segment_frames[s]] for k in range(self.dof)] for s in range(self.n_segments)]
-        )  # (n_segments, dof) bool
+        self._moves = np.array([[dof_frame[k] in ancestors[self.segment_frames[s]] for k in range(self.dof)]
+                                for s in range(self.n_segments)])  # (n_segments, dof) bool
         # Vectorised FK tables. Every rotational DOF's local rotation is R = I + sin(q) K + (1 − cos q) K²
         # with K = [a]× fixed, so K and K² are precomputed. Each frame has at most 3 rotational DOFs
         # ("slots"); unused slots point at an identity stored after the last DOF rotation, so a joint's

@@ -1,0 +1,191 @@
+"""Topology coordinates (writhe, center, density) of a writhe matrix, and the desired writhe matrix.
+
+Paper §4.1–4.2: the writhe w is eq. (2), the sum of the writhe matrix; center and density are not
+given as formulas in the paper, so this module follows ``shared/design/topology-math.md`` §2 (a
+moment definition pinned by eq. 3–4), and builds the desired matrix T_d = S(Tr(R(I, d − π/4), c), w)
+of eq. (3) from the base matrix I of eq. (4) exactly as in §3 of that page.
+
+Matrix convention (both directions)
+-----------------------------------
+A writhe matrix has shape (n1, n2): row i ↔ segment i of chain S1, column j ↔ segment j of S2, chains
+oriented root → end effector. Cells are mapped to the unit square (u, v) by their centres,
+``v_i = (i + ½)/n1`` (along S1, rows) and ``u_j = (j + ½)/n2`` (along S2, columns), i, j 0-based.
+All coordinates are dimensionless: w in "crossings", c ∈ (−½, ½)² as a fraction of each chain's
+length (c1 along S1, c2 along S2), d an angle in radians in [−π/4, π/4]:
+d = +π/4 one column (S1 wraps around one spot of a straight S2, the paper's I), d = 0 the diagonal
+(both twist around each other), d = −π/4 one row (S2 wraps around S1).
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import operator
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+__all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
+
+#: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in spec §2): center and density 0.
+MASS_EPS = 1e-12
+#: Relative size of the second-moment anisotropy below which the spread is isotropic (density 0).
+ISOTROPY_EPS = 1e-9
+#: Total second moment (unit-square units) at or below which |T| sits in a single cell: rounding noise
+#: of order 1e-33 would otherwise decide the principal axis (any real spread is ≥ ~1e-14).
+SPREAD_EPS = 1e-20
+#: Point masses per row of I when rotating it (spec §3: K = 8·n1).
+POINTS_PER_ROW = 8
+
+
+@dataclass(frozen=True)
+class TopologyCoordinates:
+    """Topology coordinates of a writhe matrix (paper §4.1; definitions of spec §2).
+
+    ``writhe`` w = ΣT (eq. 2); ``center`` (c1, c2): mass centre of |T| along S1 (rows) and S2
+    (columns), each in (−½, ½); ``density`` d ∈ [−π/4, π/4] rad. Dimensionless.
+    """
+
+    writhe: float
+    center: tuple[float, float]
+    density: float
+
+
+def _as_writhe_matrix(T: ArrayLike) -> np.ndarray:
+    arr = np.asarray(T, dtype=float)
+    if arr.ndim != 2 or arr.size == 0:
+        raise ValueError(f"a writhe matrix must be a non-empty 2-D array, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("a writhe matrix must be finite")
+    return arr
+
+
+def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
+    """Writhe, center and density of a writhe matrix T (n1, n2), spec §2.
+
+    With m = |T|, M = Σm: ``c1 = Σ m v / M − ½``, ``c2 = Σ m u / M − ½``; the second central moments
+    μuu, μvv, μuv of m over the cell centres give the principal-axis angle
+    ``θ = ½ atan2(2 μuv, μuu − μvv)`` (measured from the u axis, i.e. along a row), folded onto
+    [0, π/2] (an anti-diagonal counts as a diagonal), and ``d = θ − π/4``. If M ≈ 0, c = (0, 0) and
+    d = 0; if the spread is isotropic (μuu ≈ μvv and μuv ≈ 0, e.g. a single cell), d = 0.
+    """
+    arr = _as_writhe_matrix(T)
+    n1, n2 = arr.shape
+    writhe = float(arr.sum())
+    m = np.abs(arr)
+    mass = float(m.sum())
+    if mass <= MASS_EPS:
+        return TopologyCoordinates(writhe, (0.0, 0.0), 0.0)
+    v = (np.arange(n1) + 0.5) / n1
+    u = (np.arange(n2) + 0.5) / n2
+    rows = m.sum(axis=1)
+    cols = m.sum(axis=0)
+    v_bar = float(rows @ v) / mass
+    u_bar = float(cols @ u) / mass
+    dv = v - v_bar
+    du = u - u_bar
+    mu_uu = float(cols @ (du * du)) / mass
+    mu_vv = float(rows @ (dv * dv)) / mass
+    mu_uv = float(dv @ m @ du) / mass
+    spread = mu_uu + mu_vv
+    if spread <= SPREAD_EPS or math.hypot(mu_uu - mu_vv, 2.0 * mu_uv) <= ISOTROPY_EPS * spread:
+        density = 0.0
+    else:
+        theta = 0.5 * math.atan2(2.0 * mu_uv, mu_uu - mu_vv)
+        density = abs(theta) - math.pi / 4  # fold θ < 0 onto −θ (spec §2)
+    return TopologyCoordinates(writhe, (v_bar - 0.5, u_bar - 0.5), density)
+
+
+def _check_size(n: object, name: str) -> int:
+    if isinstance(n, bool):
+        raise ValueError(f"{name} must be an integer ≥ 1, got {n!r}")
+    try:
+        value = operator.index(n)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer ≥ 1, got {n!r}") from None
+    if value < 1:
+        raise ValueError(f"{name} must be an integer ≥ 1, got {value}")
+    return value
+
+
+def _check_real(x: object, name: str) -> float:
+    if isinstance(x, np.ndarray) and x.ndim == 0:
+        x = x.item()
+    # numbers.Real covers Python and numpy ints and floats; strings, None, bool and complex are refused
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        raise ValueError(f"{name} must be a finite real number, got {x!r}")
+    value = float(x)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite real number, got {value}")
+    return value
+
+
+def base_writhe_matrix(n1: int, n2: int) -> np.ndarray:
+    """The paper's base matrix I (n1, n2), eq. (4): total 1 spread evenly down the centre column.
+
+    n2 odd: 1/n1 in column (n2 + 1)/2 (1-based); n2 even: 1/(2 n1) in columns n2/2 and n2/2 + 1.
+    """
+    n1 = _check_size(n1, "n1")
+    n2 = _check_size(n2, "n2")
+    out = np.zeros((n1, n2))
+    if n2 % 2:
+        out[:, n2 // 2] = 1.0 / n1
+    else:
+        out[:, n2 // 2 - 1 : n2 // 2 + 1] = 0.5 / n1
+    return out
+
+
+def desired_writhe_matrix(n1: int, n2: int, writhe: float, center: ArrayLike, density: float) -> np.ndarray:
+    """Desired writhe matrix T_d (n1, n2) = S(Tr(R(I, d − π/4), c), w), paper eq. (3), spec §3.
+
+    1. I (eq. 4) as K = 8·n1 point masses on the centre column of the unit square: u = ½,
+       v_k = (k − ½)/K, k = 1..K.
+    2. R: rotate each point by α = d − π/4 counter-clockwise about (½, ½) in the (u, v) plane.
+    3. Tr: u += c2, v += c1 (``center = (c1, c2)``, as returned by :func:`topology_coordinates`).
+    4. Drop points outside the closed unit square; splat the rest bilinearly onto the cell centres
+       (fractional indices u·n2 − ½ and v·n1 − ½, clamped to the border cells).
+    5. S: scale so that ΣT_d = w; if every point left the square, T_d = 0.
+
+    At (w, c, d) = (1, (0, 0), π/4) this is exactly :func:`base_writhe_matrix` (each row receives
+    exactly 8 points' worth of weight). Raises ValueError for n1, n2 not integers ≥ 1 or non-finite
+    w, c, d.
+    """
+    n1 = _check_size(n1, "n1")
+    n2 = _check_size(n2, "n2")
+    w = _check_real(writhe, "writhe")
+    try:
+        c1_in, c2_in = center  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise ValueError(f"center must be a pair (c1, c2), got {center!r}") from None
+    c1 = _check_real(c1_in, "center[0]")
+    c2 = _check_real(c2_in, "center[1]")
+    d = _check_real(density, "density")
+
+    k = POINTS_PER_ROW * n1
+    v = (np.arange(k) + 0.5) / k
+    alpha = d - math.pi / 4
+    ca, sa = math.cos(alpha), math.sin(alpha)
+    # The points start at u = ½, so the rotation about (½, ½) reduces to these two lines.
+    u_pt = 0.5 - (v - 0.5) * sa + c2
+    v_pt = 0.5 + (v - 0.5) * ca + c1
+    keep = (u_pt >= 0.0) & (u_pt <= 1.0) & (v_pt >= 0.0) & (v_pt <= 1.0)
+    if not keep.any():
+        return np.zeros((n1, n2))
+    fu = np.clip(u_pt[keep] * n2 - 0.5, 0.0, n2 - 1.0)
+    fv = np.clip(v_pt[keep] * n1 - 0.5, 0.0, n1 - 1.0)
+    # Lower neighbour, kept one short of the last cell so the upper one exists; for n = 1 both
+    # fractions are 0 and the upper neighbour (a padding cell) gets zero weight.
+    j0 = np.minimum(fu.astype(np.intp), max(n2 - 2, 0))
+    i0 = np.minimum(fv.astype(np.intp), max(n1 - 2, 0))
+    tu = fu - j0
+    tv = fv - i0
+    width = n2 + 1  # padded grid (n1 + 1, n2 + 1), cropped afterwards
+    cell = i0 * width + j0
+    index = np.concatenate([cell, cell + 1, cell + width, cell + width + 1])
+    weight = np.concatenate([(1 - tv) * (1 - tu), (1 - tv) * tu, tv * (1 - tu), tv * tu])
+    grid = np.bincount(index, weight, minlength=(n1 + 1) * width).reshape(n1 + 1, width)[:n1, :n2]
+    total = float(grid.sum())
+    if total <= 0.0:
+        return np.zeros((n1, n2))
+    return grid * (w / total)
