@@ -21,6 +21,64 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_sim(args: argparse.Namespace) -> int:
+    import json
+
+    from topowrestle.body import load_skeleton
+    from topowrestle.control.moves import MoveError, load_moves
+    from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
+
+    skeleton = load_skeleton()
+    try:
+        moves = load_moves(skeleton)
+    except MoveError as exc:
+        print(f"topowrestle sim: {exc}", file=sys.stderr)
+        return 2
+    if args.move not in moves:
+        print(f"topowrestle sim: unknown move {args.move!r}; known: {', '.join(moves)}", file=sys.stderr)
+        return 2
+    kind, *rest = args.defender
+    if kind not in ("idle", "kneel", "drag-script") or (kind == "drag-script") != (len(rest) == 1) or len(rest) > 1:
+        print("topowrestle sim: --defender takes idle, kneel, or drag-script FILE", file=sys.stderr)
+        return 2
+    try:
+        script = {"idle": lambda: [], "kneel": lambda: kneel_script(skeleton, args.react_at),
+                  "drag-script": lambda: load_script(rest[0], skeleton)}[kind]()
+    except ScriptError as exc:
+        print(f"topowrestle sim: {exc}", file=sys.stderr)
+        return 2
+
+    def progress(tick: int, total: int) -> None:
+        if not args.json and sys.stderr.isatty():
+            print(f"\r  simulating: tick {tick}/{total}", end="", file=sys.stderr, flush=True)
+
+    result = run_scenario(skeleton, moves[args.move], script, args.ticks, dt=1.0 / args.hz, solver=args.solver,
+                          record=args.record is not None, on_progress=progress)
+    if not args.json and sys.stderr.isatty():
+        print(file=sys.stderr)
+    if args.record:
+        write_record(args.record, skeleton, result)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    article = "an" if kind[0] in "aeiou" else "a"
+    print(f"{args.move} against {article} {kind} defender: {args.ticks} ticks "
+          f"({summary['simulated_seconds']} s at {args.hz:g} Hz), solver {args.solver}")
+    for label, c in summary["tangles"].items():
+        print(f"  {label:24s} writhe {c['writhe']:+.3f} (target {c['target_writhe']:+.3f})  center "
+              f"({c['center'][0]:+.3f}, {c['center'][1]:+.3f})  density {c['density']:+.3f} "
+              f"(target {c['target_density']:+.3f})")
+    ms = summary["tick_ms"]
+    print(f"  min clearance {summary['min_clearance_m'] * 100:.1f} cm, max |T_ij| {summary['max_abs_T']:.3f}, "
+          f"max per-tick change {summary['max_T_jump_per_tick']:.3f}, lowest point "
+          f"{summary['lowest_point_m'] * 100:.1f} cm, solver failures {summary['solver_failures']}")
+    print(f"  tick {ms['median']:.2f} ms median, {ms['p99']:.2f} ms p99")
+    if args.record:
+        print(f"  recorded {len(result.records)} frames to {args.record}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="topowrestle",
@@ -32,6 +90,21 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default="127.0.0.1", help="interface to listen on (default: %(default)s)")
     serve.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
     serve.set_defaults(func=_cmd_serve)
+
+    from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS
+
+    sim = sub.add_parser("sim", help="run a move against a scripted defender, headless, and report")
+    sim.add_argument("--move", required=True, help="a move name from shared/moves")
+    sim.add_argument("--defender", nargs="+", default=["idle"], metavar="KIND",
+                     help="idle | kneel | drag-script FILE (default: idle)")
+    sim.add_argument("--react-at", type=float, default=0.2, metavar="S",
+                     help="when the kneeling defender reacts, seconds (default: %(default)s)")
+    sim.add_argument("--ticks", type=int, default=600, help="ticks to simulate (default: %(default)s)")
+    sim.add_argument("--hz", type=float, default=60.0, help="tick rate (default: %(default)s)")
+    sim.add_argument("--solver", choices=sorted(SOLVERS), default=DEFAULT_SOLVER, help="QP backend")
+    sim.add_argument("--json", action="store_true", help="print the report as JSON")
+    sim.add_argument("--record", metavar="FILE", help="write both wrestlers' q for every tick (JSON)")
+    sim.set_defaults(func=_cmd_sim)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")

@@ -1,0 +1,151 @@
+"""The state one wrestler's step reads: both bodies, the writhe matrix and its derivatives.
+
+Convention used throughout the control layer: the writhe matrix T is always oriented
+(attacker segments) × (defender segments), T[i, j] = GLI(attacker segment i, defender segment j),
+whichever of the two is being solved. ``dT_dq`` is the derivative with respect to the configuration
+of the wrestler being solved ("self"), shape (n_att, n_def, dof).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from topowrestle.body import Pose, Skeleton
+from topowrestle.control.geometry import segment_distances
+from topowrestle.topology import writhe_matrix_and_gradient
+
+
+def chain_rule(gradient: np.ndarray, jacobian: np.ndarray, side: int) -> np.ndarray:
+    """∂T/∂q from the GLI endpoint gradient and one body's segment Jacobian.
+
+    ``gradient`` (n1, n2, 4, 3): ∂T_ij/∂(a_i, b_i, c_j, d_j). ``jacobian`` (n_side, 2, 3, dof):
+    ∂endpoints/∂q of body ``side`` (0: the rows' body, 1: the columns' body).
+    Returns (n1, n2, dof): ∂T_ij/∂q = ∇_a T·J_a + ∇_b T·J_b (side 0) or ∇_c T·J_c + ∇_d T·J_d (side 1),
+    as one batched matmul over the 6 endpoint coordinates.
+    """
+    n1, n2 = gradient.shape[:2]
+    n_side, _, _, dof = jacobian.shape
+    J = jacobian.reshape(n_side, 6, dof)
+    if side == 0:
+        return gradient[:, :, :2, :].reshape(n1, n2, 6) @ J
+    g = gradient[:, :, 2:, :].reshape(n1, n2, 6).transpose(1, 0, 2)  # (n2, n1, 6)
+    return (g @ J).transpose(1, 0, 2)
+
+
+#: Capsule pairs closer than this (metres) are "near": they get clearance rows and separation.
+NEAR_CLEARANCE = 0.12
+
+
+@dataclass(frozen=True)
+class NearPairs:
+    """Near capsule pairs: attacker segment ``i`` (k,), defender segment ``j`` (k,), ``clearance`` (k,)
+    metres (negative: overlapping), ``gradient`` (k, 4, 3) of the distance w.r.t. (a_i, b_i, c_j, d_j)."""
+
+    i: np.ndarray
+    j: np.ndarray
+    clearance: np.ndarray
+    gradient: np.ndarray
+
+    def subset(self, mask: np.ndarray) -> NearPairs:
+        return NearPairs(self.i[mask], self.j[mask], self.clearance[mask], self.gradient[mask])
+
+
+@dataclass
+class BodyState:
+    """One wrestler's configuration with its forward kinematics and segment Jacobian, computed once."""
+
+    q: np.ndarray
+    pose: Pose
+    jacobian: np.ndarray  # (n_segments, 2, 3, dof)
+
+    @classmethod
+    def of(cls, skeleton: Skeleton, q: np.ndarray) -> BodyState:
+        pose = skeleton.pose(q)
+        return cls(pose.q.copy(), pose, skeleton.segment_jacobian(pose))
+
+    @property
+    def segments(self) -> np.ndarray:
+        return self.pose.segments
+
+
+@dataclass
+class PairState:
+    """Both wrestlers and the writhe data between them: T (n_att, n_def), gradient (n_att, n_def, 4, 3)."""
+
+    attacker: BodyState
+    defender: BodyState
+    T: np.ndarray
+    gradient: np.ndarray
+
+    @classmethod
+    def of(cls, attacker: BodyState, defender: BodyState) -> PairState:
+        T, gradient = writhe_matrix_and_gradient(attacker.segments, defender.segments)
+        return cls(attacker, defender, T, gradient)
+
+    def body(self, side: int) -> BodyState:
+        return self.attacker if side == 0 else self.defender
+
+    def with_body(self, side: int, body: BodyState) -> PairState:
+        """The pair with one wrestler replaced (writhe data recomputed)."""
+        return PairState.of(body, self.defender) if side == 0 else PairState.of(self.attacker, body)
+
+
+@dataclass(eq=False)
+class StepContext:
+    """What tasks and limits see while one wrestler (``side`` 0 attacker, 1 defender) is solved."""
+
+    skeleton: Skeleton
+    pair: PairState
+    side: int
+    dt: float
+    dT_dq: np.ndarray  # (n_att, n_def, dof) w.r.t. the solved wrestler
+
+    @classmethod
+    def of(cls, skeleton: Skeleton, pair: PairState, side: int, dt: float) -> StepContext:
+        return cls(skeleton, pair, side, dt, chain_rule(pair.gradient, pair.body(side).jacobian, side))
+
+    @property
+    def me(self) -> BodyState:
+        return self.pair.body(self.side)
+
+    @property
+    def other(self) -> BodyState:
+        return self.pair.body(1 - self.side)
+
+    @property
+    def T(self) -> np.ndarray:
+        return self.pair.T
+
+    @property
+    def dof(self) -> int:
+        return self.skeleton.dof
+
+    @cached_property
+    def near_pairs(self) -> NearPairs:
+        """Attacker × defender capsule pairs within ``NEAR_CLEARANCE`` m, with exact clearance.
+
+        A cheap bounding-sphere test (a sphere through both endpoints, grown by the radius, around
+        each segment's midpoint) prunes the 400 pairs to the few that can be near; the exact
+        segment–segment distance runs only on those. Sphere clearance ≤ capsule clearance, so no near
+        pair is missed."""
+        att, dfn = self.pair.attacker.segments, self.pair.defender.segments
+        radii = self.skeleton.radii
+        mid_a, mid_d = att.mean(axis=1), dfn.mean(axis=1)
+        reach_a = 0.5 * np.linalg.norm(att[:, 1] - att[:, 0], axis=1) + radii
+        reach_d = 0.5 * np.linalg.norm(dfn[:, 1] - dfn[:, 0], axis=1) + radii
+        gap2 = (mid_a * mid_a).sum(1)[:, None] + (mid_d * mid_d).sum(1)[None, :] - 2.0 * mid_a @ mid_d.T
+        sphere_gap = np.sqrt(np.maximum(gap2, 0.0)) - reach_a[:, None] - reach_d[None, :]
+        i, j = np.nonzero(sphere_gap < NEAR_CLEARANCE)
+        dist = segment_distances(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1])
+        clearance = dist.distance - radii[i] - radii[j]
+        keep = clearance < NEAR_CLEARANCE
+        return NearPairs(i[keep], j[keep], clearance[keep], dist.gradient[keep])
+
+    def clearance_jacobian(self, near: NearPairs) -> np.ndarray:
+        """∂clearance/∂q of the solved wrestler for the given near pairs: (k, dof)."""
+        if self.side == 0:
+            return np.einsum("kpc,kpcd->kd", near.gradient[:, :2], self.me.jacobian[near.i])
+        return np.einsum("kpc,kpcd->kd", near.gradient[:, 2:], self.me.jacobian[near.j])

@@ -1,0 +1,254 @@
+"""Two wrestlers stepped together: the attacker's QP, then the defender's (paper §4.4).
+
+``Duel`` is the numerical heart of a match, with no clock, network or rules: each ``tick`` runs the
+attacker step (eq. 10–14: track the move's tangles under the σ bound) and then the defender step
+(eq. 15–18: the player's drags under the same bound, against the attacker's new pose). The match
+layer, the headless ``topowrestle sim`` and the bots all drive it the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from topowrestle.body import Skeleton
+from topowrestle.control.context import BodyState, PairState
+from topowrestle.control.limits import (
+    CapsuleClearance,
+    Floor,
+    JointLimits,
+    Limit,
+    StepBound,
+    SupportLimit,
+    WritheBound,
+)
+from topowrestle.control.moves import Move
+from topowrestle.control.qp import DEFAULT_SOLVER, QPSolver, make_solver
+from topowrestle.control.step import StepReport, StepSettings, take_step
+from topowrestle.control.tasks import (
+    BalanceTask,
+    DragTask,
+    FootContactTask,
+    PostureTask,
+    RootTask,
+    SeparationTask,
+    Tangle,
+    Task,
+    WritheOnlyTask,
+    WritheTask,
+)
+from topowrestle.topology import TopologyCoordinates, topology_coordinates
+
+#: Attack progress (0..1) is the mean over its tangles of measured writhe / goal writhe, clipped.
+#: An attack that got going (progress ≥ ENGAGED_PROGRESS) and falls back below ESCAPE_PROGRESS has
+#: been escaped: the bodies are back near the untangled state and the attacker must choose again
+#: (paper §4.3–4.4; the FSM refines this with intermediate states).
+ENGAGED_PROGRESS = 0.3
+ESCAPE_PROGRESS = 0.12
+
+#: How fast commanded topology coordinates may move toward a move's goal (per second).
+#: The paper steps the target to (w + Δw, c + Δc, d + Δd) each tick, never jumping (§4.2).
+WRITHE_RATE = 0.35
+CENTER_RATE = 0.3
+DENSITY_RATE = 0.6
+
+
+def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
+    """Coordinates one tick from ``current`` toward ``goal``, each attribute moving at a bounded rate."""
+
+    def toward(a: float, b: float, rate: float) -> float:
+        step = rate * dt
+        return a + max(-step, min(step, b - a))
+
+    return TopologyCoordinates(
+        toward(current.writhe, goal.writhe, WRITHE_RATE),
+        (toward(current.center[0], goal.center[0], CENTER_RATE),
+         toward(current.center[1], goal.center[1], CENTER_RATE)),
+        toward(current.density, goal.density, DENSITY_RATE),
+    )
+
+
+def tangle_block(skeleton: Skeleton, T: np.ndarray, tangle: Tangle) -> np.ndarray:
+    """The tangle's chain × chain block of the attacker × defender writhe matrix."""
+    return T[np.ix_(skeleton.chains[tangle.attacker_chain], skeleton.chains[tangle.defender_chain])]
+
+
+@dataclass
+class Drag:
+    """A player's drag: a point at ``fraction`` along ``segment`` pulled toward ``target`` (world, m)."""
+
+    segment: int
+    fraction: float
+    target: np.ndarray
+
+
+@dataclass
+class Wrestler:
+    """Per-wrestler control state that persists between ticks (anchors, drags, intents, solver)."""
+
+    solver: QPSolver
+    foot_anchors: np.ndarray  # (2, 2, 3) both endpoints of both feet, world metres
+    posture: np.ndarray  # (dof,) joint reference (root entries unused)
+    drags: dict[int, Drag] = field(default_factory=dict)
+    walk: tuple[float, float, float] = (0.0, 0.0, 0.0)  # forward m/s, left m/s, turn rad/s (body frame)
+    ik_mode: bool = False
+    ik_writhes: dict[Tangle, float] = field(default_factory=dict)
+    failures: int = 0
+
+
+@dataclass(frozen=True)
+class TickReport:
+    """One tick: both steps' reports (attacker first), the roles, the attack's progress (0..1, None
+    without an attack) and events ("escaped" when the defender got out of the attack)."""
+
+    tick: int
+    attacker: int
+    steps: tuple[StepReport, StepReport]
+    seconds: float
+    progress: float | None = None
+    events: tuple[str, ...] = ()
+
+
+class Duel:
+    """Two wrestlers of one skeleton, stepped attacker-then-defender at ``dt`` seconds per tick.
+
+    Wrestlers are numbered 0 and 1; ``attacker`` says which one attacks (0 by default, also in the
+    free phase, where it only fixes the step order). ``move`` (optional) is the attacker's current
+    attack; its tangles are tracked with targets approaching the goal coordinates gradually.
+    """
+
+    def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
+                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None) -> None:
+        self.skeleton = skeleton
+        self.dt = float(dt)
+        self.settings = settings or StepSettings()
+        self.feet = (skeleton.end_effectors["left_foot"], skeleton.end_effectors["right_foot"])
+        bodies = [BodyState.of(skeleton, q0), BodyState.of(skeleton, q1)]
+        self.wrestlers = [self._new_wrestler(b, solver) for b in bodies]
+        self.attacker = 0
+        self.move: Move | None = None
+        self.peak_progress = 0.0
+        self.tick_count = 0
+        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
+        self.support = SupportLimit()
+        self._pair = PairState.of(bodies[0], bodies[1])
+
+    def _new_wrestler(self, body: BodyState, solver: str) -> Wrestler:
+        posture = self.skeleton.neutral()
+        return Wrestler(make_solver(solver), body.segments[list(self.feet)].copy(), posture)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def defender(self) -> int:
+        return 1 - self.attacker
+
+    def body(self, wrestler: int) -> BodyState:
+        return self._pair.body(0 if wrestler == self.attacker else 1)
+
+    def q(self, wrestler: int) -> np.ndarray:
+        return self.body(wrestler).q.copy()
+
+    @property
+    def pair(self) -> PairState:
+        """Attacker × defender state (writhe matrix rows: attacker segments)."""
+        return self._pair
+
+    def set_roles(self, attacker: int, move: Move | None) -> None:
+        """Make ``attacker`` (0 or 1) the attacker with ``move`` (None: no attack, free/IK phase)."""
+        if attacker not in (0, 1):
+            raise ValueError("attacker must be 0 or 1")
+        if attacker != self.attacker:
+            self._pair = PairState.of(self._pair.defender, self._pair.attacker)
+            self.attacker = attacker
+        self.move = move
+        self.peak_progress = 0.0
+        self.set_ik_mode(False)
+
+    def set_ik_mode(self, on: bool) -> None:
+        """Attacker IK mode (§4.4 end): keep each tangle's current writhe, follow drags otherwise."""
+        w = self.wrestlers[self.attacker]
+        w.ik_mode = bool(on) and self.move is not None
+        w.ik_writhes = {t: float(tangle_block(self.skeleton, self._pair.T, t).sum())
+                        for t in (self.move.tangles if w.ik_mode else ())}
+
+    def tangle_coordinates(self) -> list[tuple[Tangle, TopologyCoordinates]]:
+        """The current move's tangles with their measured topology coordinates."""
+        if self.move is None:
+            return []
+        return [(t, topology_coordinates(tangle_block(self.skeleton, self._pair.T, t))) for t in self.move.tangles]
+
+    def progress(self) -> float | None:
+        """How far the current attack is: mean of clip(measured writhe / goal writhe, 0, 1), or None."""
+        if self.move is None:
+            return None
+        ratios = [tangle_block(self.skeleton, self._pair.T, t).sum() / t.writhe for t in self.move.tangles
+                  if abs(t.writhe) > 1e-9]
+        return float(np.mean(np.clip(ratios, 0.0, 1.0))) if ratios else 1.0
+
+    # ------------------------------------------------------------------ intents
+    def set_drag(self, wrestler: int, drag_id: int, segment: int, fraction: float, target: np.ndarray) -> None:
+        if not 0 <= segment < self.skeleton.n_segments:
+            raise ValueError(f"segment must be in [0, {self.skeleton.n_segments})")
+        if not (0.0 <= fraction <= 1.0 and np.all(np.isfinite(target)) and np.shape(target) == (3,)):
+            raise ValueError("fraction must be in [0, 1] and target three finite numbers")
+        self.wrestlers[wrestler].drags[drag_id] = Drag(segment, float(fraction), np.array(target, float))
+
+    def end_drag(self, wrestler: int, drag_id: int) -> None:
+        self.wrestlers[wrestler].drags.pop(drag_id, None)
+
+    def set_walk(self, wrestler: int, forward: float, left: float, turn: float) -> None:
+        """Walk intent in the wrestler's own frame: m/s forward and left, rad/s turning (clamped)."""
+        self.wrestlers[wrestler].walk = (float(np.clip(forward, -1.0, 1.0)), float(np.clip(left, -1.0, 1.0)),
+                                         float(np.clip(turn, -2.0, 2.0)))
+
+    # ------------------------------------------------------------------ the tick
+    def _tasks(self, wrestler: int) -> list[Task]:
+        w = self.wrestlers[wrestler]
+        body = self.body(wrestler)
+        tasks: list[Task] = [PostureTask(w.posture), SeparationTask()]
+        forward, left, turn = w.walk
+        if forward or left or turn:
+            heading = body.q[3]
+            c, s = math.cos(heading), math.sin(heading)
+            velocity = np.array([c * forward - s * left, s * forward + c * left])
+            target_xy = body.q[:2] + velocity * self.dt
+            tasks.append(RootTask(target_xy, heading + turn * self.dt))
+            # Feet glide with the root while walking: the anchors follow the commanded displacement.
+            w.foot_anchors[..., :2] += velocity * self.dt
+        tasks.append(FootContactTask(self.feet, w.foot_anchors))
+        tasks.append(BalanceTask(w.foot_anchors[..., :2].mean(axis=(0, 1))))
+        for drag in w.drags.values():
+            tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
+        if wrestler == self.attacker and self.move is not None:
+            if w.ik_mode:
+                tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
+            else:
+                for tangle, measured in self.tangle_coordinates():
+                    tasks.append(WritheTask(tangle, approach(measured, tangle.coordinates, self.dt)))
+        return tasks
+
+    def tick(self) -> TickReport:
+        """Advance one tick: attacker step, then defender step with the attacker's new pose."""
+        started = time.perf_counter()
+        reports = []
+        for side, wrestler in ((0, self.attacker), (1, self.defender)):
+            self.support.anchors = self.wrestlers[wrestler].foot_anchors
+            self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler),
+                                           [*self.limits, self.support], self.wrestlers[wrestler].solver,
+                                           self.dt, self.settings)
+            if report.failed:
+                self.wrestlers[wrestler].failures += 1
+            reports.append(report)
+        self.tick_count += 1
+        progress, events = self.progress(), []
+        if progress is not None:
+            self.peak_progress = max(self.peak_progress, progress)
+            if self.peak_progress >= ENGAGED_PROGRESS and progress < ESCAPE_PROGRESS:
+                events.append("escaped")
+                self.move = None
+                self.set_ik_mode(False)
+        return TickReport(self.tick_count, self.attacker, (reports[0], reports[1]), time.perf_counter() - started,
+                          progress, tuple(events))

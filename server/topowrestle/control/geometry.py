@@ -1,0 +1,67 @@
+"""Closest points and distances between line segments, vectorised over all pairs.
+
+Used by the capsule-clearance limit: the σ bound on the writhe matrix (eq. 12) only repels
+interior–interior approaches, so a joint can still come arbitrarily close to a segment. Capsules
+(segment + radius) catch that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class SegmentDistances:
+    """Closest-point data of segment pairs (a→b, c→d), all shaped by the broadcast pair shape (...).
+
+    ``distance`` (...) metres; ``s``, ``t`` (...) the closest points' fractions along each segment;
+    ``normal`` (..., 3) unit vector from the point on c→d to the point on a→b (an arbitrary
+    perpendicular unit vector where they touch); ``gradient`` (..., 4, 3): ∂distance/∂(a, b, c, d).
+    """
+
+    distance: np.ndarray
+    s: np.ndarray
+    t: np.ndarray
+    normal: np.ndarray
+    gradient: np.ndarray
+
+
+def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> SegmentDistances:
+    """Minimum distance between segments a→b and c→d and its gradient w.r.t. the endpoints.
+
+    Inputs (..., 3) metres, broadcast. The closest parameters minimise |a + s(b−a) − c − t(d−c)| over
+    [0, 1]² (clamped projection, Ericson's *Real-Time Collision Detection* §5.1.9, vectorised); by
+    Danskin's theorem the distance's gradient is the objective's at the minimiser, with the normal
+    n = (p − p′)/|p − p′|: ∂/∂a = (1−s)n, ∂/∂b = s n, ∂/∂c = −(1−t)n, ∂/∂d = −t n.
+    Degenerate segments (points) and parallel pairs are handled; touching pairs get a zero normal
+    (their distance is not differentiable there) — callers treat them as overlapping anyway.
+    """
+    a, b, c, d = np.broadcast_arrays(*(np.asarray(v, float) for v in (a, b, c, d)))
+    shape = a.shape[:-1]
+    a, b, c, d = (v.reshape(-1, 3) for v in (a, b, c, d))
+    u, v, r = b - a, d - c, a - c
+    # All five dot products in one contraction: rows (u, v) against columns (u, v, r).
+    dots = np.einsum("kic,kjc->kij", np.stack([u, v], axis=1), np.stack([u, v, r], axis=1))
+    uu, uv, ur, vv, vr = dots[:, 0, 0], dots[:, 0, 1], dots[:, 0, 2], dots[:, 1, 1], dots[:, 1, 2]
+    denom = uu * vv - uv * uv
+    # Unconstrained s on the infinite lines, clamped; parallel (or degenerate) pairs take s = 0.
+    parallel = denom <= _EPS * np.maximum(uu * vv, _EPS)
+    s = np.clip((uv * vr - vv * ur) / np.where(parallel, 1.0, denom), 0.0, 1.0)
+    s[parallel] = 0.0
+    # Best t for that s; where t had to be clamped, the best s for the clamped t.
+    t = (uv * s + vr) / np.maximum(vv, _EPS)
+    t_clamped = np.clip(t, 0.0, 1.0)
+    s_again = np.clip((uv * t_clamped - ur) / np.maximum(uu, _EPS), 0.0, 1.0)
+    s = np.where(t != t_clamped, s_again, s)
+    t = t_clamped
+    gap = r + s[:, None] * u - t[:, None] * v
+    distance = np.sqrt(np.einsum("kc,kc->k", gap, gap))
+    normal = gap / np.maximum(distance, 1e-12)[:, None]
+    weights = np.stack([1.0 - s, s, t - 1.0, -t], axis=1)  # (k, 4)
+    gradient = weights[:, :, None] * normal[:, None, :]
+    return SegmentDistances(distance.reshape(shape), s.reshape(shape), t.reshape(shape),
+                            normal.reshape(*shape, 3), gradient.reshape(*shape, 4, 3))

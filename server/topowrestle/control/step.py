@@ -1,0 +1,132 @@
+"""One wrestler's step: build the QP from tasks and limits, solve it, accept the step safely.
+
+Attacker step = eq. (10)–(14), defender step = eq. (15)–(18); the difference is only which tasks are
+passed. The step never raises: a failed or infeasible solve, or one that keeps tunnelling after every
+halving, leaves the wrestler where it was and says so in the report.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from topowrestle.body import Skeleton
+from topowrestle.control.context import BodyState, PairState, StepContext
+from topowrestle.control.limits import Limit, StepBound
+from topowrestle.control.qp import QProblem, QPSolver
+from topowrestle.control.tasks import Task
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class StepSettings:
+    """Numbers of the step. ``regularisation`` is W_q (eq. 10's ‖Δq‖² weight, per rad² or m²);
+    ``prediction_tolerance`` the largest |T_new − (t + G x)| accepted before the step is halved;
+    ``jump_limit`` the largest change of any T_ij in one step (a pass-through changes it by ~1)."""
+
+    regularisation: float = 0.02
+    prediction_tolerance: float = 0.08
+    jump_limit: float = 0.25
+    max_halvings: int = 4
+
+
+@dataclass(frozen=True)
+class StepReport:
+    """What one step did: ``status`` "ok" | "reduced" (accepted after halvings) | "kept" (no move)."""
+
+    status: str
+    solver_status: str
+    halvings: int
+    rows: int
+    prediction_error: float
+    solve_seconds: float
+    total_seconds: float
+
+    @property
+    def failed(self) -> bool:
+        return self.status == "kept"
+
+
+def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limit],
+                  regularisation: float) -> QProblem:
+    """Assemble the QP of one step from its tasks (cost) and limits (rows and box)."""
+    dof = ctx.dof
+    P = np.eye(dof) * (2.0 * regularisation)
+    q = np.zeros(dof)
+    for task in tasks:
+        rows = task.rows(ctx)
+        if rows is None:
+            continue
+        WA = rows.weight[:, None] * rows.A
+        P += 2.0 * rows.A.T @ WA
+        q -= 2.0 * WA.T @ rows.b
+    lb, ub = np.full(dof, -np.inf), np.full(dof, np.inf)
+    step = next((lim.vector(dof) for lim in limits if isinstance(lim, StepBound)), np.full(dof, 0.1))
+    blocks, groups, start = [], {}, 0
+    for limit in limits:
+        box = limit.box(ctx)
+        if box is not None:
+            lb, ub = np.maximum(lb, box[0]), np.minimum(ub, box[1])
+        rows = limit.rows(ctx, step)
+        if rows is not None and len(rows.l):
+            blocks.append(rows)
+            groups[limit.name] = slice(start, start + len(rows.l))
+            start += len(rows.l)
+    # Conflicting boxes (a joint outside its range and a step bound) resolve toward "no motion".
+    lb, ub = np.minimum(lb, 0.0), np.maximum(ub, 0.0)
+    if blocks:
+        A = np.concatenate([r.A for r in blocks])
+        lo = np.concatenate([r.l for r in blocks])
+        hi = np.concatenate([r.u for r in blocks])
+    else:
+        A, lo, hi = np.zeros((0, dof)), np.zeros(0), np.zeros(0)
+    # Every row must admit x = 0 (so the QP is never infeasible by construction).
+    lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+    return QProblem(P, q, A, lo, hi, lb, ub, groups)
+
+
+def take_step(skeleton: Skeleton, pair: PairState, side: int, tasks: Sequence[Task], limits: Sequence[Limit],
+              solver: QPSolver, dt: float, settings: StepSettings | None = None) -> tuple[PairState, StepReport]:
+    """Solve and apply one step of wrestler ``side`` (0 attacker, 1 defender); returns the new pair.
+
+    Step acceptance: after the step the writhe matrix is recomputed; if it departs from the linear
+    prediction t + G x by more than the tolerance, or any element jumps by more than ``jump_limit``
+    (a segment tunnelling through another), the step is halved and retried.
+    """
+    settings = settings or StepSettings()
+    started = time.perf_counter()
+    solve_seconds, rows, solver_status = 0.0, 0, "not-run"
+    try:
+        ctx = StepContext.of(skeleton, pair, side, dt)
+        problem = build_problem(ctx, tasks, limits, settings.regularisation)
+        rows = problem.m
+        t0 = time.perf_counter()
+        result = solver.solve(problem)
+        solve_seconds = time.perf_counter() - t0
+        solver_status = result.status
+        if not result.ok:
+            return pair, StepReport("kept", solver_status, 0, rows, 0.0, solve_seconds,
+                                    time.perf_counter() - started)
+        x = np.clip(result.x, problem.lb, problem.ub)
+        me = ctx.me
+        alpha, error = 1.0, np.inf
+        for halvings in range(settings.max_halvings + 1):
+            candidate = pair.with_body(side, BodyState.of(skeleton, me.q + alpha * x))
+            predicted = ctx.T + alpha * (ctx.dT_dq @ x)
+            error = float(np.max(np.abs(candidate.T - predicted)))
+            jump = float(np.max(np.abs(candidate.T - ctx.T)))
+            if error <= settings.prediction_tolerance and jump <= settings.jump_limit:
+                status = "ok" if halvings == 0 else "reduced"
+                return candidate, StepReport(status, solver_status, halvings, rows, error, solve_seconds,
+                                             time.perf_counter() - started)
+            alpha *= 0.5
+        return pair, StepReport("kept", solver_status + ":tunnelling", settings.max_halvings, rows, error,
+                                solve_seconds, time.perf_counter() - started)
+    except Exception:  # a tick never fails: keep the pose, count it, log it once with the traceback
+        log.exception("control step of side %d failed; keeping the pose", side)
+        return pair, StepReport("kept", "exception", 0, rows, 0.0, solve_seconds, time.perf_counter() - started)

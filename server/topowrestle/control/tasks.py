@@ -1,0 +1,224 @@
+"""Tasks: what a wrestler wants this tick, each as weighted least-squares rows on x = Δq.
+
+A task says only its rows: ``A x ≈ b`` with a weight per row (the QP cost is Σ w (A x − b)²,
+i.e. P += 2 Aᵀ W A, q += −2 Aᵀ W b). New behaviour is a new task, not a branch in the solver
+(the shape of mink's and Pink's tasks).
+
+The paper's slack δ (eq. 8, 13) is eliminated: minimising ‖δ‖² subject to T + ΔT − T_d + δ = 0 is the
+same as minimising ‖t + G x − t_d‖², so ``WritheTask`` is the rows A = G, b = t_d − t.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from topowrestle.control.context import StepContext
+from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
+
+
+@dataclass(frozen=True)
+class TaskRows:
+    """Least-squares rows: minimise Σ_k weight_k (A_k x − b_k)²; A (k, dof), b (k,), weight (k,)."""
+
+    A: np.ndarray
+    b: np.ndarray
+    weight: np.ndarray
+
+
+class Task:
+    """Base class: subclasses implement ``rows``."""
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Tangle:
+    """A tangle of an attacker chain with a defender chain and its target topology coordinates."""
+
+    attacker_chain: str
+    defender_chain: str
+    writhe: float
+    center: tuple[float, float]
+    density: float
+
+    @property
+    def coordinates(self) -> TopologyCoordinates:
+        return TopologyCoordinates(self.writhe, self.center, self.density)
+
+
+def chain_block(ctx: StepContext, tangle: Tangle) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column segment indices of a tangle's block of the writhe matrix."""
+    return ctx.skeleton.chains[tangle.attacker_chain], ctx.skeleton.chains[tangle.defender_chain]
+
+
+@dataclass
+class WritheTask(Task):
+    """Track the desired writhe matrix T_d of one chain pair (eq. 3–4, 10–13).
+
+    ``target`` holds this tick's commanded coordinates (the move controller moves them toward the
+    goal at a bounded rate). The slack cost δᵀ W_δ δ uses W_δ = ``element_weight``·I +
+    ``writhe_weight``·11ᵀ: the first spreads the twist like T_d (center and density), the second
+    weighs the total writhe Σδ on its own. With the diagonal term alone the tracking stalls wherever
+    the element-wise pull presses a limb into the other body; the total writhe keeps pulling along
+    the directions that wrap around it (found in the rear-choke scenario).
+    """
+
+    tangle: Tangle
+    target: TopologyCoordinates
+    element_weight: float = 5.0
+    writhe_weight: float = 200.0
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        rows, cols = chain_block(ctx, self.tangle)
+        T_d = desired_writhe_matrix(len(rows), len(cols), self.target.writhe, self.target.center,
+                                    self.target.density)
+        block = np.ix_(rows, cols)
+        G = ctx.dT_dq[block].reshape(-1, ctx.dof)
+        b = (T_d - ctx.T[block]).ravel()
+        A = np.vstack([G, G.sum(axis=0)])
+        weight = np.append(np.full(len(b), self.element_weight), self.writhe_weight)
+        return TaskRows(A, np.append(b, b.sum()), weight)
+
+
+@dataclass
+class WritheOnlyTask(Task):
+    """IK mode (paper §4.4, end): keep the chain pair's total writhe, 1ᵀ(t + G x) = w_d, and nothing
+    else, so tangled parts stay tangled while the player drags."""
+
+    tangle: Tangle
+    writhe: float
+    weight: float = 200.0
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        rows, cols = chain_block(ctx, self.tangle)
+        block = np.ix_(rows, cols)
+        G = ctx.dT_dq[block].sum(axis=(0, 1))[None, :]
+        return TaskRows(G, np.array([self.writhe - ctx.T[block].sum()]), np.array([self.weight]))
+
+
+@dataclass
+class DragTask(Task):
+    """Pull a point on a segment toward a world target (the player's pointer), metres.
+
+    ``fraction`` ∈ [0, 1] places the point along the segment (start → end). The per-tick pull is
+    clipped to ``max_speed``·dt so a far target is approached, not jumped to.
+    """
+
+    segment: int
+    fraction: float
+    target: np.ndarray
+    weight: float = 200.0
+    max_speed: float = 2.5  # m/s
+
+    def point(self, ctx: StepContext) -> np.ndarray:
+        a, b = ctx.me.segments[self.segment]
+        return (1.0 - self.fraction) * a + self.fraction * b
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        J_seg = ctx.me.jacobian[self.segment]
+        J = (1.0 - self.fraction) * J_seg[0] + self.fraction * J_seg[1]  # rigid segment: linear in t
+        error = np.asarray(self.target, float) - self.point(ctx)
+        reach = self.max_speed * ctx.dt
+        norm = float(np.linalg.norm(error))
+        if norm > reach:
+            error *= reach / norm
+        return TaskRows(J, error, np.full(3, self.weight))
+
+
+@dataclass
+class PostureTask(Task):
+    """Drift the joints back toward a reference posture: keeps the QP well-posed and the wrestler
+    natural when nothing else asks for a joint. The trunk — the pelvis's pitch and roll and the spine —
+    is stiffer than the limbs: a wrestler reaches with arms and legs, not by folding in half."""
+
+    reference: np.ndarray
+    weight: float = 0.05
+    trunk_weight: float = 2.0
+    gain: float = 0.05  # fraction of the error removed per tick
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        dofs = ctx.skeleton.posture_dofs
+        A = np.eye(ctx.dof)[dofs]
+        b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
+        weight = np.where(ctx.skeleton.trunk_dofs[dofs], self.trunk_weight, self.weight)
+        return TaskRows(A, b, weight)
+
+
+@dataclass
+class FootContactTask(Task):
+    """Planted feet stay put: both endpoints of each foot segment track their anchors (world, m).
+
+    ``anchors`` (n_feet, 2, 3) heel (ankle) then toe; the walking controller moves them, nothing
+    else does. The toes hold firm; the heels hold softer, so a strong pull (a deep kneel) can rise
+    onto the toes instead of being stopped by the ankles' range.
+    """
+
+    feet: tuple[int, ...]
+    anchors: np.ndarray
+    weight: float = 2000.0
+    heel_weight: float = 150.0
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        feet = list(self.feet)
+        J = ctx.me.jacobian[feet].reshape(-1, ctx.dof)
+        b = (self.anchors - ctx.me.segments[feet]).reshape(-1)
+        weight = np.empty((len(feet), 2, 3))
+        weight[:, 0], weight[:, 1] = self.heel_weight, self.weight
+        return TaskRows(J, b, weight.reshape(-1))
+
+
+@dataclass
+class BalanceTask(Task):
+    """Keep the centre of mass (x, y) over the feet's support: track the midpoint of the foot anchors."""
+
+    support_center: np.ndarray  # (2,) world metres
+    weight: float = 100.0
+    gain: float = 0.2
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        J = ctx.skeleton.com_jacobian(ctx.me.jacobian)[:2]
+        com = ctx.skeleton.center_of_mass(ctx.me.pose)[:2]
+        return TaskRows(J, self.gain * (self.support_center - com), np.full(2, self.weight))
+
+
+@dataclass
+class SeparationTask(Task):
+    """Overlapping capsules (inherited from the other wrestler's step or a linearisation error) are
+    pushed apart by up to ``rate`` metres per tick; soft, so it can never make the QP infeasible."""
+
+    weight: float = 500.0
+    rate: float = 0.01  # m per tick
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        overlapping = ctx.near_pairs.subset(ctx.near_pairs.clearance < 0.0)
+        if len(overlapping.i) == 0:
+            return None
+        push = np.minimum(-overlapping.clearance + 0.002, self.rate)
+        return TaskRows(ctx.clearance_jacobian(overlapping), push, np.full(len(push), self.weight))
+
+
+@dataclass
+class RootTask(Task):
+    """Locomotion in the free phase: move the root (x, y, heading) toward a target at bounded speed."""
+
+    target_xy: np.ndarray
+    target_heading: float
+    weight: float = 500.0
+    max_speed: float = 1.2  # m/s
+    max_turn: float = 2.5  # rad/s
+    dofs: tuple[int, int, int] = field(default=(0, 1, 3))
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        q = ctx.me.q
+        step = np.asarray(self.target_xy, float) - q[[0, 1]]
+        reach = self.max_speed * ctx.dt
+        norm = float(np.linalg.norm(step))
+        if norm > reach:
+            step *= reach / norm
+        turn = float(np.angle(np.exp(1j * (self.target_heading - q[3]))))
+        turn = float(np.clip(turn, -self.max_turn * ctx.dt, self.max_turn * ctx.dt))
+        A = np.eye(ctx.dof)[list(self.dofs)]
+        return TaskRows(A, np.array([step[0], step[1], turn]), np.full(3, self.weight))

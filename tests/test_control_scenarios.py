@@ -1,0 +1,124 @@
+"""The paper's scenarios, headless, with the real QP solver (paper §4.4, §5; Figs. 7–10)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from topowrestle.body import load_skeleton
+from topowrestle.control.moves import load_moves
+from topowrestle.control.simulate import kneel_script, run_scenario, tangle_label
+
+HZ = 60
+TEN_SECONDS = 10 * HZ
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    return load_skeleton()
+
+
+@pytest.fixture(scope="module")
+def moves(skeleton):
+    return load_moves(skeleton)
+
+
+def assert_physically_sound(result) -> None:
+    """What must hold in every scenario: no pass-through, no overlap, limits, floor, finite, no failure."""
+    assert result.finite
+    assert result.max_jump.max() < 0.5, "a T_ij changed by a whole crossing in one tick: pass-through"
+    assert result.min_clearance.min() >= -0.005, "capsules of the two bodies interpenetrate"
+    assert result.joint_violation.max() <= 1e-9
+    assert result.min_floor.min() >= -1e-4, "something went below the floor (0.1 mm: linearisation)"
+    assert result.failures == 0
+
+
+@pytest.mark.parametrize("move_name", ["rear_choke", "full_nelson"])
+def test_attacker_reaches_and_holds_the_hold_against_an_idle_defender(skeleton, moves, move_name):
+    move = moves[move_name]
+    result = run_scenario(skeleton, move, [], TEN_SECONDS)
+    for tangle in move.tangles:
+        writhe = result.writhe[tangle_label(tangle)]
+        within = np.abs(writhe - tangle.writhe) <= 0.15
+        first = int(np.argmax(within))
+        assert within.any() and within[first:].all(), f"{tangle_label(tangle)} not reached, or not held"
+        assert first < TEN_SECONDS - HZ  # reached with at least a second of holding left
+    assert not result.events
+    assert_physically_sound(result)
+
+
+def test_attack_targets_move_gradually(skeleton, moves):
+    result = run_scenario(skeleton, moves["rear_choke"], [], HZ)
+    for writhe in result.writhe.values():
+        assert np.abs(np.diff(writhe)).max() < 0.03  # the commanded writhe moves ≤ 0.35/s ≈ 0.006 per tick
+
+
+def test_defender_who_kneels_as_the_choke_closes_escapes(skeleton, moves):
+    move = moves["rear_choke"]
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=0.2), TEN_SECONDS)
+    neck = move.tangles[0]
+    assert result.writhe[tangle_label(neck)].max() < 0.5 * neck.writhe
+    assert [event for _, event in result.events] == ["escaped"]
+    assert_physically_sound(result)
+
+
+def test_defender_who_kneels_too_late_stays_in_the_choke(skeleton, moves):
+    move = moves["rear_choke"]
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=3.0), TEN_SECONDS)
+    neck = result.writhe[tangle_label(move.tangles[0])]
+    assert neck[3 * HZ:].min() > 0.5 * move.tangles[0].writhe  # never let go once the kneel starts
+    assert abs(neck[-1] - move.tangles[0].writhe) <= 0.15
+    assert not result.events
+    assert_physically_sound(result)
+
+
+def test_osqp_backend_runs_the_same_scenario(skeleton, moves):
+    move = moves["full_nelson"]
+    result = run_scenario(skeleton, move, [], 4 * HZ, solver="osqp")
+    for tangle in move.tangles:
+        assert abs(result.writhe[tangle_label(tangle)][-1] - tangle.writhe) <= 0.15
+    assert_physically_sound(result)
+
+
+def test_dragging_defender_follows_the_pointer_under_the_sigma_bound(skeleton, moves, tmp_path):
+    script = tmp_path / "wave.json"
+    script.write_text(json.dumps({"format": 1, "drags": [
+        {"segment": "hand_r", "fraction": 1.0, "start": 0.0, "duration": 1.0, "offset": [0.3, -0.2, 0.6],
+         "hold": 5.0}]}))
+    from topowrestle.control.simulate import load_script
+
+    result = run_scenario(skeleton, moves["full_nelson"], load_script(script, skeleton), 3 * HZ, record=True)
+    first, last = (np.array(result.records[k]["q"][1]) for k in (0, -1))
+    start = skeleton.end_effector(skeleton.pose(first), "right_hand")
+    end = skeleton.end_effector(skeleton.pose(last), "right_hand")
+    offset = np.array([0.3, -0.2, 0.6])
+    assert np.linalg.norm(end - (start + offset)) < np.linalg.norm(offset) * 0.5
+    assert_physically_sound(result)
+
+
+def test_sim_command_reports_json_and_records_every_tick(tmp_path):
+    record = tmp_path / "rec.json"
+    out = subprocess.run([sys.executable, "-m", "topowrestle", "sim", "--move", "rear_choke", "--defender", "idle",
+                          "--ticks", "30", "--json", "--record", str(record)],
+                         capture_output=True, text=True, timeout=120, check=True).stdout
+    summary = json.loads(out)
+    assert summary["ticks"] == 30 and set(summary["tangles"]) == {"right_arm:neck_head", "left_arm:neck_head"}
+    for key in ("min_clearance_m", "max_abs_T", "solver_failures", "tick_ms"):
+        assert key in summary
+    doc = json.loads(record.read_text())
+    assert doc["format"] == "topowrestle-record" and len(doc["dof_names"]) == 42
+    assert [t["tick"] for t in doc["ticks"]] == list(range(31))
+    assert all(len(t["q"]) == 2 and len(t["q"][0]) == 42 for t in doc["ticks"])
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--move", "no_such_move"], "unknown move"),
+    (["--move", "rear_choke", "--defender", "drag-script"], "--defender takes"),
+    (["--move", "rear_choke", "--defender", "drag-script", "/nonexistent.json"], "cannot read drag script"),
+])
+def test_sim_command_rejects_bad_arguments_clearly(args, message):
+    proc = subprocess.run([sys.executable, "-m", "topowrestle", "sim", *args], capture_output=True, text=True,
+                          timeout=60)
+    assert proc.returncode == 2 and message in proc.stderr
