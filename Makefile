@@ -32,13 +32,13 @@ run: setup
 	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)
 
 lint: setup
-	@$(BIN)/ruff check server tests bench
+	@$(BIN)/ruff check server tests
 
 test: lint
 	@$(BIN)/python -m pytest
 
 bench: setup
-	@$(BIN)/topowrestle bench
+	@OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/topowrestle bench $(BENCH_ARGS)
 
 clean:
 	rm -rf $(VENV) client_web/node_modules client_web/dist

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 from collections.abc import Sequence
+
+#: Modules adding subcommands: each defines ``register(subparsers)``; a missing module is skipped.
+PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -110,6 +114,16 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
     bench.add_argument("--only", action="append", metavar="NAME", help="run only the named benchmark(s)")
     bench.set_defaults(func=_cmd_bench)
+
+    # Layers that own their own subcommands register them here (each module: ``register(sub)``).
+    for module_name in PLUGIN_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name is None or not module_name.startswith(exc.name):
+                raise
+            continue
+        module.register(sub)
     return parser
 
 
