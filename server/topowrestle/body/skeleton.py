@@ -153,6 +153,10 @@ class Skeleton:
         self.posture_dofs = np.r_[4, 5, 6:self.dof]
         self.chains = {name: np.array([self.segment_index[s] for s in names]) for name, names in spec["chains"].items()}
         self.end_effectors = {name: self.segment_index[s] for name, s in spec["end_effectors"].items()}
+        self._chain_pair_cache: dict[tuple[str, str], tuple[np.ndarray, tuple[int, int]]] = {}
+        #: Half of each (rigid) segment's length plus its radius: the radius of a sphere about the
+        #: segment's midpoint that contains its capsule (metres).
+        self.bounding_radii = 0.5 * np.linalg.norm(self._local[:, 1] - self._local[:, 0], axis=1) + self.radii
 
         # Ancestry: DOF k moves segment s iff k belongs to s's frame or to one of its ancestors.
         ancestors = []
@@ -320,6 +324,16 @@ class Skeleton:
         """∂(centre of mass)/∂q (3, dof) from ``segment_jacobian`` (n, 2, 3, dof)."""
         w = self.masses / self.masses.sum()
         return np.einsum("n,nkid->id", w, segment_jacobian) * 0.5
+
+    def chain_pair_index(self, row_chain: str, col_chain: str) -> tuple[np.ndarray, tuple[int, int]]:
+        """Flat indices of the (row chain × column chain) block of an (n_segments, n_segments) matrix,
+        and the block's shape; ``M.reshape(-1)[index].reshape(shape)`` is the block (cached)."""
+        key = (row_chain, col_chain)
+        if key not in self._chain_pair_cache:
+            rows, cols = self.chains[row_chain], self.chains[col_chain]
+            self._chain_pair_cache[key] = ((rows[:, None] * self.n_segments + cols[None, :]).ravel(),
+                                           (len(rows), len(cols)))
+        return self._chain_pair_cache[key]
 
     def end_effector(self, pose: Pose, name: str) -> np.ndarray:
         """World position (3,) of a named end effector (the end of its segment)."""

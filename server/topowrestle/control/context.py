@@ -53,10 +53,11 @@ class NearPairs:
         return NearPairs(self.i[mask], self.j[mask], self.clearance[mask], self.gradient[mask])
 
 
-@dataclass
+@dataclass(eq=False)
 class BodyState:
     """One wrestler's configuration with its forward kinematics and segment Jacobian, computed once."""
 
+    skeleton: Skeleton
     q: np.ndarray
     pose: Pose
     jacobian: np.ndarray  # (n_segments, 2, 3, dof)
@@ -64,11 +65,21 @@ class BodyState:
     @classmethod
     def of(cls, skeleton: Skeleton, q: np.ndarray) -> BodyState:
         pose = skeleton.pose(q)
-        return cls(pose.q.copy(), pose, skeleton.segment_jacobian(pose))
+        return cls(skeleton, pose.q.copy(), pose, skeleton.segment_jacobian(pose))
 
     @property
     def segments(self) -> np.ndarray:
         return self.pose.segments
+
+    @cached_property
+    def com(self) -> np.ndarray:
+        """Centre of mass (3,), world metres."""
+        return self.skeleton.center_of_mass(self.pose)
+
+    @cached_property
+    def com_jacobian(self) -> np.ndarray:
+        """∂com/∂q (3, dof)."""
+        return self.skeleton.com_jacobian(self.jacobian)
 
 
 @dataclass
@@ -132,12 +143,9 @@ class StepContext:
         segment–segment distance runs only on those. Sphere clearance ≤ capsule clearance, so no near
         pair is missed."""
         att, dfn = self.pair.attacker.segments, self.pair.defender.segments
-        radii = self.skeleton.radii
-        mid_a, mid_d = att.mean(axis=1), dfn.mean(axis=1)
-        reach_a = 0.5 * np.linalg.norm(att[:, 1] - att[:, 0], axis=1) + radii
-        reach_d = 0.5 * np.linalg.norm(dfn[:, 1] - dfn[:, 0], axis=1) + radii
-        gap2 = (mid_a * mid_a).sum(1)[:, None] + (mid_d * mid_d).sum(1)[None, :] - 2.0 * mid_a @ mid_d.T
-        sphere_gap = np.sqrt(np.maximum(gap2, 0.0)) - reach_a[:, None] - reach_d[None, :]
+        radii, reach = self.skeleton.radii, self.skeleton.bounding_radii
+        gap = (att[:, None, 0] + att[:, None, 1] - dfn[None, :, 0] - dfn[None, :, 1]) * 0.5  # midpoints
+        sphere_gap = np.sqrt(np.einsum("ijc,ijc->ij", gap, gap)) - reach[:, None] - reach[None, :]
         i, j = np.nonzero(sphere_gap < NEAR_CLEARANCE)
         dist = segment_distances(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1])
         clearance = dist.distance - radii[i] - radii[j]

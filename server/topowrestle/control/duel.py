@@ -39,6 +39,7 @@ from topowrestle.control.tasks import (
     Task,
     WritheOnlyTask,
     WritheTask,
+    tangle_block,
 )
 from topowrestle.topology import TopologyCoordinates, topology_coordinates
 
@@ -69,11 +70,6 @@ def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float)
          toward(current.center[1], goal.center[1], CENTER_RATE)),
         toward(current.density, goal.density, DENSITY_RATE),
     )
-
-
-def tangle_block(skeleton: Skeleton, T: np.ndarray, tangle: Tangle) -> np.ndarray:
-    """The tangle's chain × chain block of the attacker × defender writhe matrix."""
-    return T[np.ix_(skeleton.chains[tangle.attacker_chain], skeleton.chains[tangle.defender_chain])]
 
 
 @dataclass

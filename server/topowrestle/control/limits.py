@@ -152,8 +152,8 @@ class SupportLimit(Limit):
         axes = np.array([[c, s], [-s, c]])  # rows: the heading frame's forward and left, in world xy
         feet = self.anchors[..., :2].reshape(-1, 2) @ axes.T
         lo, hi = feet.min(axis=0) - self.margin, feet.max(axis=0) + self.margin
-        com = axes @ ctx.skeleton.center_of_mass(ctx.me.pose)[:2]
-        J = axes @ ctx.skeleton.com_jacobian(ctx.me.jacobian)[:2]
+        com = axes @ ctx.me.com[:2]
+        J = axes @ ctx.me.com_jacobian[:2]
         lower = np.minimum(lo - com, self.recovery)
         upper = np.maximum(hi - com, -self.recovery)
         return LimitRows(J, lower, upper)

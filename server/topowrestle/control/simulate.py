@@ -27,10 +27,11 @@ from pathlib import Path
 import numpy as np
 
 from topowrestle.body import Skeleton
-from topowrestle.control.duel import Duel, tangle_block
+from topowrestle.control.duel import Duel
 from topowrestle.control.geometry import segment_distances
 from topowrestle.control.moves import Move
 from topowrestle.control.qp import DEFAULT_SOLVER
+from topowrestle.control.tasks import tangle_block
 from topowrestle.topology import topology_coordinates
 
 SCRIPT_FORMAT = 1

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from topowrestle.body import Skeleton
 from topowrestle.control.context import StepContext
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
 
@@ -49,9 +50,10 @@ class Tangle:
         return TopologyCoordinates(self.writhe, self.center, self.density)
 
 
-def chain_block(ctx: StepContext, tangle: Tangle) -> tuple[np.ndarray, np.ndarray]:
-    """Row and column segment indices of a tangle's block of the writhe matrix."""
-    return ctx.skeleton.chains[tangle.attacker_chain], ctx.skeleton.chains[tangle.defender_chain]
+def tangle_block(skeleton: Skeleton, T: np.ndarray, tangle: Tangle) -> np.ndarray:
+    """The tangle's chain × chain block (n1, n2) of the attacker × defender writhe matrix T."""
+    index, shape = skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+    return T.reshape(-1)[index].reshape(shape)
 
 
 @dataclass
@@ -72,12 +74,10 @@ class WritheTask(Task):
     writhe_weight: float = 200.0
 
     def rows(self, ctx: StepContext) -> TaskRows:
-        rows, cols = chain_block(ctx, self.tangle)
-        T_d = desired_writhe_matrix(len(rows), len(cols), self.target.writhe, self.target.center,
-                                    self.target.density)
-        block = np.ix_(rows, cols)
-        G = ctx.dT_dq[block].reshape(-1, ctx.dof)
-        b = (T_d - ctx.T[block]).ravel()
+        index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
+        T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
+        G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
+        b = T_d.ravel() - ctx.T.reshape(-1)[index]
         A = np.vstack([G, G.sum(axis=0)])
         weight = np.append(np.full(len(b), self.element_weight), self.writhe_weight)
         return TaskRows(A, np.append(b, b.sum()), weight)
@@ -93,10 +93,9 @@ class WritheOnlyTask(Task):
     weight: float = 200.0
 
     def rows(self, ctx: StepContext) -> TaskRows:
-        rows, cols = chain_block(ctx, self.tangle)
-        block = np.ix_(rows, cols)
-        G = ctx.dT_dq[block].sum(axis=(0, 1))[None, :]
-        return TaskRows(G, np.array([self.writhe - ctx.T[block].sum()]), np.array([self.weight]))
+        index, _ = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
+        G = ctx.dT_dq.reshape(-1, ctx.dof)[index].sum(axis=0)[None, :]
+        return TaskRows(G, np.array([self.writhe - ctx.T.reshape(-1)[index].sum()]), np.array([self.weight]))
 
 
 @dataclass
@@ -179,9 +178,8 @@ class BalanceTask(Task):
     gain: float = 0.2
 
     def rows(self, ctx: StepContext) -> TaskRows:
-        J = ctx.skeleton.com_jacobian(ctx.me.jacobian)[:2]
-        com = ctx.skeleton.center_of_mass(ctx.me.pose)[:2]
-        return TaskRows(J, self.gain * (self.support_center - com), np.full(2, self.weight))
+        return TaskRows(ctx.me.com_jacobian[:2], self.gain * (self.support_center - ctx.me.com[:2]),
+                        np.full(2, self.weight))
 
 
 @dataclass
