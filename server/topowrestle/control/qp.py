@@ -113,7 +113,7 @@ class OSQPSolver(QPSolver):
 
         self._osqp = osqp
         self._capacity = capacity
-        self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=True, verbose=False,
+        self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=False, verbose=False,
                               warm_starting=True, adaptive_rho=True)
         self._solver = None
         self._n = -1
