@@ -30,6 +30,12 @@ class SegmentDistances:
     gradient: np.ndarray
 
 
+def _clamp01(x: np.ndarray) -> np.ndarray:
+    """Clamp to [0, 1] in place (np.clip's wrapper costs more than the two ufuncs)."""
+    np.maximum(x, 0.0, out=x)
+    return np.minimum(x, 1.0, out=x)
+
+
 def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> SegmentDistances:
     """Minimum distance between segments a→b and c→d and its gradient w.r.t. the endpoints.
 
@@ -43,25 +49,32 @@ def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
     a, b, c, d = np.broadcast_arrays(*(np.asarray(v, float) for v in (a, b, c, d)))
     shape = a.shape[:-1]
     a, b, c, d = (v.reshape(-1, 3) for v in (a, b, c, d))
-    u, v, r = b - a, d - c, a - c
-    # All five dot products in one contraction: rows (u, v) against columns (u, v, r).
-    dots = np.einsum("kic,kjc->kij", np.stack([u, v], axis=1), np.stack([u, v, r], axis=1))
-    uu, uv, ur, vv, vr = dots[:, 0, 0], dots[:, 0, 1], dots[:, 0, 2], dots[:, 1, 1], dots[:, 1, 2]
+    # u = b − a, v = d − c, r = a − c as rows of one (k, 3, 3) array, so all their dot products come
+    # from a single batched matmul (the cost here is the number of numpy calls, not arithmetic).
+    uvr = np.empty((len(a), 3, 3))
+    u, v, r = uvr[:, 0], uvr[:, 1], uvr[:, 2]
+    np.subtract(b, a, out=u)
+    np.subtract(d, c, out=v)
+    np.subtract(a, c, out=r)
+    gram = uvr @ uvr.transpose(0, 2, 1)
+    uu, uv, ur, vv, vr = gram[:, 0, 0], gram[:, 0, 1], gram[:, 0, 2], gram[:, 1, 1], gram[:, 1, 2]
     denom = uu * vv - uv * uv
     # Unconstrained s on the infinite lines, clamped; parallel (or degenerate) pairs take s = 0.
     parallel = denom <= _EPS * np.maximum(uu * vv, _EPS)
-    s = np.clip((uv * vr - vv * ur) / np.where(parallel, 1.0, denom), 0.0, 1.0)
+    s = (uv * vr - vv * ur) / np.where(parallel, 1.0, denom)
     s[parallel] = 0.0
+    _clamp01(s)
     # Best t for that s; where t had to be clamped, the best s for the clamped t.
     t = (uv * s + vr) / np.maximum(vv, _EPS)
-    t_clamped = np.clip(t, 0.0, 1.0)
-    s_again = np.clip((uv * t_clamped - ur) / np.maximum(uu, _EPS), 0.0, 1.0)
+    t_clamped = _clamp01(t.copy())
+    s_again = _clamp01((uv * t_clamped - ur) / np.maximum(uu, _EPS))
     s = np.where(t != t_clamped, s_again, s)
     t = t_clamped
     gap = r + s[:, None] * u - t[:, None] * v
     distance = np.sqrt(np.einsum("kc,kc->k", gap, gap))
     normal = gap / np.maximum(distance, 1e-12)[:, None]
-    weights = np.stack([1.0 - s, s, t - 1.0, -t], axis=1)  # (k, 4)
-    gradient = weights[:, :, None] * normal[:, None, :]
+    weights = np.empty((len(a), 4, 1))
+    weights[:, 0, 0], weights[:, 1, 0], weights[:, 2, 0], weights[:, 3, 0] = 1.0 - s, s, t - 1.0, -t
+    gradient = weights * normal[:, None, :]
     return SegmentDistances(distance.reshape(shape), s.reshape(shape), t.reshape(shape),
                             normal.reshape(*shape, 3), gradient.reshape(*shape, 4, 3))
