@@ -168,3 +168,20 @@ def test_malformed_skeleton_files_raise_skeleton_error(tmp_path):
     path.write_text("{not json")
     with pytest.raises(SkeletonError, match="cannot read"):
         load_skeleton(path)
+
+
+def test_chain_writhe_between_two_wrestlers_is_a_block_of_the_full_matrix(skeleton):
+    from topowrestle.topology import chain_topology_coordinates, chain_writhe_matrix, writhe_matrix
+
+    q1 = random_configurations(skeleton, 1, seed=21)[0]
+    q2 = skeleton.placed(0.3, 0.1, 2.0)
+    full = writhe_matrix(skeleton.segments(q1), skeleton.segments(q2))
+    for a in skeleton.chains:
+        for b in skeleton.chains:
+            block = chain_writhe_matrix(skeleton, q1, q2, a, b)
+            np.testing.assert_array_equal(block, full[np.ix_(skeleton.chains[a], skeleton.chains[b])])
+    coords = chain_topology_coordinates(skeleton, q1, q2, "right_arm", "neck_head")
+    assert coords.writhe == pytest.approx(full[np.ix_(skeleton.chains["right_arm"],
+                                                      skeleton.chains["neck_head"])].sum())
+    with pytest.raises(ValueError, match="unknown chain"):
+        chain_writhe_matrix(skeleton, q1, q2, "tail", "neck_head")

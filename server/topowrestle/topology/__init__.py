@@ -15,6 +15,7 @@ Note: re-exporting the function ``gli`` makes the attribute ``topowrestle.topolo
 not the submodule (``from topowrestle.topology.gli import writhe_matrix`` still works).
 """
 
+from topowrestle.topology.chains import chain_topology_coordinates, chain_writhe_matrix
 from topowrestle.topology.coordinates import (
     TopologyCoordinates,
     base_writhe_matrix,
@@ -37,6 +38,8 @@ __all__ = [
     "TopologyCoordinates",
     "WritheJacobian",
     "base_writhe_matrix",
+    "chain_topology_coordinates",
+    "chain_writhe_matrix",
     "desired_writhe_matrix",
     "gli",
     "gli_and_gradient",
