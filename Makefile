@@ -26,7 +26,12 @@ $(PY_STAMP): requirements.lock pyproject.toml
 	@$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
-setup: $(PY_STAMP)
+# The FSM is built from the designed moves and the skeleton (deterministic, ~15 s on two cores).
+shared/fsm.json: shared/skeleton.json $(wildcard shared/moves/*.json) | $(PY_STAMP)
+	@echo ">> building the wrestling FSM (shared/fsm.json) from shared/moves"
+	@$(BIN)/topowrestle fsm build
+
+setup: $(PY_STAMP) shared/fsm.json
 
 run: setup
 	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)

@@ -114,6 +114,8 @@ class Duel:
     Wrestlers are numbered 0 and 1; ``attacker`` says which one attacks (0 by default, also in the
     free phase, where it only fixes the step order). ``move`` (optional) is the attacker's current
     attack; its tangles are tracked with targets approaching the goal coordinates gradually.
+    ``track(tangles)`` narrows what the attacker tracks to an explicit tuple (the FSM's next edge,
+    ``topowrestle.fsm``); progress and the escape event still measure the whole move.
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
@@ -126,6 +128,7 @@ class Duel:
         self.wrestlers = [self._new_wrestler(b, solver) for b in bodies]
         self.attacker = 0
         self.move: Move | None = None
+        self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.peak_progress = 0.0
         self.tick_count = 0
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
@@ -160,21 +163,42 @@ class Duel:
             self._pair = PairState.of(self._pair.defender, self._pair.attacker)
             self.attacker = attacker
         self.move = move
+        self.tracked = None
         self.peak_progress = 0.0
         self.set_ik_mode(False)
 
-    def set_ik_mode(self, on: bool) -> None:
-        """Attacker IK mode (§4.4 end): keep each tangle's current writhe, follow drags otherwise."""
+    @property
+    def tracked_tangles(self) -> tuple[Tangle, ...]:
+        """What the attacker tracks: the explicit ``track`` tuple, else the move's tangles (() without one)."""
+        if self.move is None:
+            return ()
+        return self.move.tangles if self.tracked is None else self.tracked
+
+    def track(self, tangles: tuple[Tangle, ...] | None) -> None:
+        """Track exactly ``tangles`` (e.g. the FSM's next edge targets) instead of the move's full set;
+        None goes back to the full set. Needs a move (``set_roles``); IK mode re-holds the new set."""
+        self.tracked = None if tangles is None else tuple(tangles)
+        w = self.wrestlers[self.attacker]
+        if w.ik_mode:
+            self.set_ik_mode(True)
+
+    def set_ik_mode(self, on: bool, writhes: dict[Tangle, float] | None = None) -> None:
+        """Attacker IK mode (§4.4 end): keep each tracked tangle's current writhe, follow drags otherwise.
+
+        ``writhes`` (optional) holds chosen tangles at a given writhe instead of the measured one
+        (the FSM builder untangles a limb by lowering its held writhe toward 0 tick by tick)."""
         w = self.wrestlers[self.attacker]
         w.ik_mode = bool(on) and self.move is not None
-        w.ik_writhes = {t: float(tangle_block(self.skeleton, self._pair.T, t).sum())
-                        for t in (self.move.tangles if w.ik_mode else ())}
+        chosen = writhes or {}
+        T = self._pair.T
+        w.ik_writhes = {t: float(chosen[t]) if t in chosen else float(tangle_block(self.skeleton, T, t).sum())
+                        for t in (self.tracked_tangles if w.ik_mode else ())}
 
     def tangle_coordinates(self) -> list[tuple[Tangle, TopologyCoordinates]]:
-        """The current move's tangles with their measured topology coordinates."""
+        """The tracked tangles (``tracked_tangles``) with their measured topology coordinates."""
         if self.move is None:
             return []
-        return [(t, topology_coordinates(tangle_block(self.skeleton, self._pair.T, t))) for t in self.move.tangles]
+        return [(t, topology_coordinates(tangle_block(self.skeleton, self._pair.T, t))) for t in self.tracked_tangles]
 
     def progress(self) -> float | None:
         """How far the current attack is: mean of clip(measured writhe / goal writhe, 0, 1), or None."""

@@ -1,0 +1,260 @@
+"""``topowrestle fsm build``: the designed postures become an FSM (paper §4.3, spec §5).
+
+1. **States per move** (``plan.plan_move``, run in parallel over moves): the designed posture, the
+   subsets of its tangles by untangling one at a time in IK mode, transit states where a step would
+   break the 0.5 rule.
+2. **Merging.** States of different attacks are one node when they stand in the same relation, hold the
+   same tangles (the same attacker chain × defender chain pairs with the same writhe signs) and their
+   tangle lists agree within 0.5 everywhere. The paper merges by the 0.5 rule alone; we also require the
+   same tangles because the rule is not transitive and, with σ-bounded tangles of 0.25–0.45 per chain
+   pair, a one-tangle state is often within 0.5 of the untangled one — merging those would erase the
+   very steps the machine is made of. (ours) Transit states belong to their move and are not merged.
+   A node keeps the posture of its first state (moves in name order), so the file holds one posture
+   per node and every rule can be rechecked from it.
+3. **Edges.** Each move's steps become directed edges (toward its designed state = the attack; the
+   reverse is the escape), labelled by the move and carrying the attacker's targets: the move's
+   tangles of the subset the step leads to. Every edge must satisfy the 0.5 rule between the nodes'
+   stored postures, and every move's designed node must be reachable from the untangled node.
+4. **Counters** (§4.3: "there are also states that the defender can start an attack"). A move marked
+   ``"counter": true`` is built like an attack, in its own orientation (the counter-attacker's rows). It
+   can be launched by the defender B from a node N of another move when B, in N's stored posture, stands
+   in the counter's relation to A, N is not untangled, and N seen from B (the transposed route-writhe
+   matrix, T_ba = T_abᵀ) is within 0.5 of a non-designed state of the counter: a counter edge N → that
+   state. (ours: the paper does not say how those states are found)
+
+The result is a plain dict (the file format of ``store``), deterministic for given inputs.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from topowrestle.body import Skeleton, load_skeleton
+from topowrestle.control.moves import Move, load_moves
+from topowrestle.fsm.plan import THRESHOLD, BuildError, MovePlan, PlannedState, StateKey, linf, plan_move
+from topowrestle.fsm.relation import ENGAGE_DISTANCE, relation
+from topowrestle.fsm.routes import incidence_matrix, skeleton_routes
+from topowrestle.fsm.store import counter_flags, document, source_hashes
+
+Progress = Callable[[str], None]
+
+
+def tangle_label(move: Move, index: int) -> str:
+    """A tangle as it appears in state names: ``attacker_chain>defender_chain`` and its writhe sign."""
+    t = move.tangles[index]
+    return f"{t.attacker_chain}>{t.defender_chain}{'+' if t.writhe >= 0 else '-'}"
+
+
+@dataclass
+class Node:
+    """A state of the machine: ``members`` move → the subset of its tangles held here (transit states:
+    the subset already secured); ``designed_for`` the moves whose designed state this is."""
+
+    id: str
+    relation: str
+    kind: str  # "untangled" | "intermediate" | "designed" | "transit"
+    tangles: tuple[str, ...]
+    state: PlannedState
+    members: dict[str, tuple[int, ...]] = field(default_factory=dict)
+    designed_for: list[str] = field(default_factory=list)
+    move: str | None = None  # transit states: their move
+    base: str | None = None  # transit states: the node they leave (fewer tangles) ...
+    toward: str | None = None  # ... and the node they lead to
+
+
+@dataclass(frozen=True)
+class Edge:
+    """A directed edge toward ``move``'s designed state; ``targets`` index ``move``'s tangles."""
+
+    source: str
+    target: str
+    move: str
+    kind: str  # "attack" | "counter"
+    targets: tuple[int, ...]
+    distance: float
+
+
+def _solve(work: tuple[str, str, str]) -> MovePlan:
+    """Worker: plan one move from (skeleton path, moves directory, move name); top level so it pickles."""
+    skeleton_path, moves_dir, name = work
+    skeleton = load_skeleton(skeleton_path)
+    move = load_moves(skeleton, Path(moves_dir))[name]
+    S = incidence_matrix(skeleton_routes(skeleton), skeleton.n_segments)
+    t0 = time.perf_counter()
+    plan = plan_move(skeleton, move, S)
+    plan.seconds = time.perf_counter() - t0
+    return plan
+
+
+def plan_all(skeleton_path: Path, moves_dir: Path, names: list[str], jobs: int, progress: Progress) -> list[MovePlan]:
+    """Plan every move, ``jobs`` processes at a time; results in ``names`` order (deterministic)."""
+    work = [(str(skeleton_path), str(moves_dir), name) for name in names]
+    if jobs <= 1:
+        plans = []
+        for k, item in enumerate(work, start=1):
+            plans.append(_solve(item))
+            progress(f"  [{k}/{len(work)}] {item[2]}: {len(plans[-1].states)} states in {plans[-1].seconds:.1f} s")
+        return plans
+    # Workers get one BLAS thread each: two processes on two cores beat threads inside one solve.
+    saved = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
+    os.environ.update(dict.fromkeys(saved, "1"))
+    try:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+            plans = []
+            for k, plan in enumerate(pool.map(_solve, work), start=1):
+                plans.append(plan)
+                progress(f"  [{k}/{len(work)}] {plan.move}: {len(plan.states)} states in {plan.seconds:.1f} s")
+            return plans
+    finally:
+        for key, value in saved.items():
+            if value is None:
+                os.environ.pop(key, None)
+            else:
+                os.environ[key] = value
+
+
+class Graph:
+    """Merging and edges over the planned states of all moves (steps 2–4 of the module docstring)."""
+
+    def __init__(self, skeleton: Skeleton, moves: dict[str, Move], counters: set[str]) -> None:
+        self.skeleton, self.moves, self.counters = skeleton, moves, counters
+        self.nodes: dict[str, Node] = {}
+        self.edges: dict[tuple[str, str, str], Edge] = {}
+        self.where: dict[tuple[str, StateKey], str] = {}  # (move, state key) → node id
+
+    # ------------------------------------------------------------------ step 2: nodes
+    def _new_id(self, base: str) -> str:
+        if base not in self.nodes:
+            return base
+        n = 2
+        while f"{base}#{n}" in self.nodes:
+            n += 1
+        return f"{base}#{n}"
+
+    def add_plan(self, plan: MovePlan) -> None:
+        move = self.moves[plan.move]
+        rel = move.start.relation
+        K = len(move.tangles)
+        lattice = sorted((k for k in plan.states if k.transit == 0), key=lambda k: (len(k.subset), k.subset))
+        for key in lattice:
+            state = plan.states[key]
+            labels = tuple(sorted(tangle_label(move, i) for i in key.subset))
+            node = self._merge_target(rel, labels, state.L, plan.move)
+            if node is None:
+                name = f"{rel}:{'+'.join(labels) if labels else 'untangled'}"
+                node = Node(self._new_id(name), rel, "untangled" if not labels else "intermediate", labels, state)
+                self.nodes[node.id] = node
+            node.members[plan.move] = key.subset
+            if len(key.subset) == K:
+                node.designed_for.append(plan.move)
+                node.kind = "designed"
+            self.where[(plan.move, key)] = node.id
+        transits = sorted((k for k in plan.states if k.transit), key=lambda k: (len(k.subset), k.subset, k.upper,
+                                                                                k.transit))
+        for number, key in enumerate(transits, start=1):
+            node = Node(self._new_id(f"{rel}:{plan.move}~{number}"), rel, "transit",
+                        tuple(sorted(tangle_label(move, i) for i in key.subset)), plan.states[key],
+                        move=plan.move, base=self.where[(plan.move, StateKey(key.subset))],
+                        toward=self.where[(plan.move, StateKey(key.upper))])
+            node.members[plan.move] = key.subset
+            self.nodes[node.id] = node
+            self.where[(plan.move, key)] = node.id
+        for lower, upper in plan.steps:
+            self._add_edge(plan.move, "attack", self.where[(plan.move, lower)], self.where[(plan.move, upper)],
+                           upper.upper if upper.transit else upper.subset)
+
+    def _merge_target(self, rel: str, labels: tuple[str, ...], L: np.ndarray, move: str) -> Node | None:
+        """The existing node this state merges into: same relation and tangles, another move's, within
+        0.5 of its stored list (the nearest such), or None."""
+        best, best_d = None, THRESHOLD
+        for node in self.nodes.values():
+            if node.kind == "transit" or node.relation != rel or node.tangles != labels or move in node.members:
+                continue
+            d = linf(node.state.L, L)
+            if d < best_d:
+                best, best_d = node, d
+        return best
+
+    def _add_edge(self, move: str, kind: str, source: str, target: str, targets: tuple[int, ...]) -> None:
+        d = linf(self.nodes[source].state.L, self.nodes[target].state.L)
+        self.edges.setdefault((source, target, move), Edge(source, target, move, kind, tuple(targets), d))
+
+    # ------------------------------------------------------------------ step 3: checks
+    def check(self) -> None:
+        """Every attack edge obeys the 0.5 rule; every move's designed node is reachable from untangled."""
+        bad = [e for e in self.edges.values() if e.kind == "attack" and e.distance >= THRESHOLD]
+        if bad:
+            raise BuildError("edges breaking the 0.5 rule (retune these moves): " + "; ".join(
+                f"{e.move}: {e.source} → {e.target} differs by {e.distance:.3f}" for e in bad))
+        for name, move in self.moves.items():
+            start = self.where[(name, StateKey(()))]
+            goal = self.where[(name, StateKey(tuple(range(len(move.tangles)))))]
+            seen, frontier = {start}, [start]
+            while frontier:
+                frontier = [e.target for e in self.edges.values() if e.move == name and e.kind == "attack"
+                            and e.source in frontier and e.target not in seen]
+                seen.update(frontier)
+            if goal not in seen:
+                raise BuildError(f"{name}: its designed state {goal} cannot be reached from {start}")
+
+    # ------------------------------------------------------------------ step 4: counters
+    def add_counters(self) -> None:
+        n = len(skeleton_routes(self.skeleton))
+        for name in sorted(self.counters):
+            move = self.moves[name]
+            entries = [node for node in self.nodes.values() if name in node.members and name not in node.designed_for]
+            entry_lists = np.array([node.state.L for node in entries])
+            for node in list(self.nodes.values()):
+                if node.kind == "untangled" or name in node.members:
+                    continue
+                posture = node.state.posture
+                if relation(self.skeleton, posture.q_def, posture.q_att) != move.start.relation:
+                    continue
+                seen_from_b = node.state.L.reshape(n, n).T.ravel()
+                distances = np.abs(entry_lists - seen_from_b).max(axis=1)
+                best = int(np.argmin(distances))
+                if distances[best] < THRESHOLD:
+                    entry = entries[best]
+                    nxt = self.first_step(name, entry.id)
+                    self.edges[(node.id, entry.id, name)] = Edge(node.id, entry.id, name, "counter", nxt,
+                                                                 float(distances[best]))
+
+    def first_step(self, move: str, node: str) -> tuple[int, ...]:
+        """Targets of ``move``'s first attack edge out of ``node`` (by target id)."""
+        out = sorted((e for e in self.edges.values() if e.move == move and e.kind == "attack" and e.source == node),
+                     key=lambda e: e.target)
+        return out[0].targets if out else tuple(range(len(self.moves[move].tangles)))
+
+
+def build_fsm(skeleton_path: Path, moves_dir: Path, jobs: int = 2, progress: Progress = print) -> dict:
+    """Build the FSM document (``store`` format) from the skeleton and move files. Deterministic."""
+    started = time.perf_counter()
+    skeleton = load_skeleton(skeleton_path)
+    moves = load_moves(skeleton, moves_dir)
+    if not moves:
+        raise BuildError(f"no moves in {moves_dir}")
+    far = [m.name for m in moves.values() if m.start.distance > ENGAGE_DISTANCE]
+    if far:
+        raise BuildError(f"moves starting farther than ENGAGE_DISTANCE = {ENGAGE_DISTANCE} m: {far}")
+    counters = counter_flags(moves_dir, moves)
+    progress(f"building the FSM from {len(moves)} moves ({len(counters)} counters), {jobs} job(s)")
+    plans = plan_all(skeleton_path, moves_dir, sorted(moves), jobs, progress)
+    graph = Graph(skeleton, moves, counters)
+    for plan in plans:
+        graph.add_plan(plan)
+    graph.check()
+    graph.add_counters()
+    doc = document(skeleton, moves, counters, graph, source_hashes(skeleton_path, moves_dir))
+    shared = sum(1 for node in graph.nodes.values() if len(node.members) > 1 and node.kind != "untangled")
+    progress(f"  {len(graph.nodes)} states ({shared} shared by several moves), {len(graph.edges)} edges, "
+             f"{sum(e.kind == 'counter' for e in graph.edges.values())} counter edges, "
+             f"{time.perf_counter() - started:.1f} s")
+    return doc

@@ -1,0 +1,89 @@
+"""The postures of the FSM's states, solved by the real control QPs (paper §4.3–4.4).
+
+* ``solve_designed``: the designed posture of a move — the attacker's QP (eq. 10–14) tracks the move's
+  tangles from its start placement against an idle defender (eq. 15–18 with no drags), exactly like
+  ``topowrestle sim --move NAME``.
+* ``untangle``: from a solved posture, one tangle is undone in the attacker's IK mode (§4.4 end): the
+  kept tangles hold their writhe and the removed one's held writhe is lowered to 0 at the Duel's writhe
+  rate (targets move gradually, §4.2), so "the limbs are untangled one by one" (§4.3). Every tick's
+  tangle list is returned: the builder takes transit states from it when one step is too large for the
+  0.5 rule.
+
+Both are deterministic (same inputs, same floating-point results) and take ~4 ms per tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from topowrestle.body import Skeleton
+from topowrestle.control.duel import WRITHE_RATE, Duel
+from topowrestle.control.moves import Move
+from topowrestle.control.simulate import start_configurations
+from topowrestle.control.tasks import Tangle
+from topowrestle.fsm.routes import tangle_list
+
+#: Simulated ticks (60 Hz) to solve a designed posture: writhe targets approach at 0.35/s, so a 0.4
+#: tangle is commanded in ~1.2 s; the rest lets center and density settle.
+DESIGNED_TICKS = 240
+#: Ticks to untangle one tangle: the held writhe reaches 0 within ~1.2 s, the rest lets the limb settle.
+UNTANGLE_TICKS = 120
+DT = 1.0 / 60.0
+
+
+@dataclass(frozen=True)
+class Posture:
+    """Both wrestlers' configurations (attacker, defender), each (dof,), and their writhe matrix T_ab
+    (n_segments, n_segments), rows the attacker's segments."""
+
+    q_att: np.ndarray
+    q_def: np.ndarray
+    T: np.ndarray
+
+    @classmethod
+    def of(cls, duel: Duel) -> Posture:
+        return cls(duel.q(duel.attacker), duel.q(duel.defender), duel.pair.T.copy())
+
+
+def start_posture(skeleton: Skeleton, move: Move) -> Posture:
+    """The move's start placement: both standing, nothing tangled (the untangled state)."""
+    duel = Duel(skeleton, *start_configurations(skeleton, move), dt=DT)
+    return Posture.of(duel)
+
+
+def solve_designed(skeleton: Skeleton, move: Move, ticks: int = DESIGNED_TICKS) -> Posture:
+    """The designed posture of ``move``: its attack simulated from the start placement, idle defender."""
+    duel = Duel(skeleton, *start_configurations(skeleton, move), dt=DT)
+    duel.set_roles(0, move)
+    for _ in range(ticks):
+        duel.tick()
+    return Posture.of(duel)
+
+
+def untangle(skeleton: Skeleton, move: Move, start: Posture, keep: tuple[Tangle, ...], remove: Tangle,
+             S: np.ndarray, ticks: int = UNTANGLE_TICKS) -> tuple[Posture, np.ndarray, list[Posture]]:
+    """Undo ``remove`` from ``start`` in IK mode while ``keep`` hold their writhe.
+
+    ``S`` is the route incidence matrix. Returns the final posture, the tangle list after every tick
+    (ticks, n_routes²) and the posture after every tick (for transit states).
+    """
+    duel = Duel(skeleton, start.q_att, start.q_def, dt=DT)
+    duel.set_roles(0, move)
+    duel.track((*keep, remove))
+    duel.set_ik_mode(True)
+    held = dict(duel.wrestlers[0].ik_writhes)  # kept tangles: their writhe now; the removed one ramps to 0
+    step = WRITHE_RATE * DT
+    lists, postures = np.empty((ticks, S.shape[0] ** 2)), []
+    for k in range(ticks):
+        w = held[remove]
+        held[remove] = w - float(np.clip(w, -step, step))
+        if duel.move is not None:  # the Duel ends the attack ("escaped") once the last tangle is gone
+            duel.set_ik_mode(True, held)
+        duel.tick()
+        posture = Posture.of(duel)
+        lists[k] = tangle_list(posture.T, S)
+        postures.append(posture)
+    return postures[-1], lists, postures
+
