@@ -56,15 +56,16 @@ def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limi
                   regularisation: float) -> QProblem:
     """Assemble the QP of one step from its tasks (cost) and limits (rows and box)."""
     dof = ctx.dof
+    # All task rows stacked, so the cost is two products whatever the number of tasks:
+    # P = 2 W_q + 2 AᵀWA, q = −2 AᵀW b.
+    task_rows = [r for r in (task.rows(ctx) for task in tasks) if r is not None]
     P = np.eye(dof) * (2.0 * regularisation)
     q = np.zeros(dof)
-    for task in tasks:
-        rows = task.rows(ctx)
-        if rows is None:
-            continue
-        WA = rows.weight[:, None] * rows.A
-        P += 2.0 * rows.A.T @ WA
-        q -= 2.0 * WA.T @ rows.b
+    if task_rows:
+        A = np.concatenate([r.A for r in task_rows])
+        WA = np.concatenate([r.weight for r in task_rows])[:, None] * A
+        P += 2.0 * (A.T @ WA)
+        q -= 2.0 * (WA.T @ np.concatenate([r.b for r in task_rows]))
     lb, ub = np.full(dof, -np.inf), np.full(dof, np.inf)
     step = next((lim.vector(dof) for lim in limits if isinstance(lim, StepBound)), np.full(dof, 0.1))
     blocks, groups, start = [], {}, 0
