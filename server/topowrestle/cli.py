@@ -12,9 +12,29 @@ PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
+    from topowrestle.match.settings import Settings, SettingsError
     from topowrestle.net.app import serve
 
-    serve(host=args.host, port=args.port)
+    if args.list_settings:
+        for name, default, doc in Settings.describe():
+            print(f"{name:24s} {default!s:>10}  {doc}")
+        return 0
+    overrides = {}
+    for item in args.set or ():
+        name, sep, value = item.partition("=")
+        if not sep:
+            print(f"topowrestle serve: --set takes NAME=VALUE, got {item!r}", file=sys.stderr)
+            return 2
+        overrides[name.strip()] = value.strip()
+    for name in ("tick_hz", "snapshot_hz", "seat_hold_s", "max_matches"):
+        if getattr(args, name) is not None:
+            overrides[name] = str(getattr(args, name))
+    try:
+        settings = Settings().with_overrides(overrides)
+    except SettingsError as exc:
+        print(f"topowrestle serve: {exc}", file=sys.stderr)
+        return 2
+    serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
     return 0
 
 
@@ -93,6 +113,17 @@ def build_parser() -> argparse.ArgumentParser:
     serve = sub.add_parser("serve", help="run the game server (web client, HTTP API, websockets)")
     serve.add_argument("--host", default="127.0.0.1", help="interface to listen on (default: %(default)s)")
     serve.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
+    serve.add_argument("--tick-hz", dest="tick_hz", type=float, help="simulation ticks per second (default: 60)")
+    serve.add_argument("--snapshot-hz", dest="snapshot_hz", type=float,
+                       help="snapshots per second to each client (default: 30)")
+    serve.add_argument("--seat-hold", dest="seat_hold_s", type=float, metavar="S",
+                       help="seconds a dropped player's seat is held (default: 30)")
+    serve.add_argument("--max-matches", dest="max_matches", type=int, help="matches at once (default: 64)")
+    serve.add_argument("--set", action="append", metavar="NAME=VALUE",
+                       help="override any server setting (repeatable; see --list-settings)")
+    serve.add_argument("--list-settings", action="store_true", help="print every setting with its default and exit")
+    serve.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"),
+                       help="uvicorn log level (default: %(default)s)")
     serve.set_defaults(func=_cmd_serve)
 
     from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS

@@ -1,1 +1,1 @@
-"""Network layer: the only part of topowrestle that knows FastAPI, uvicorn, websockets and msgpack."""
+"""The network layer: FastAPI app, websocket sessions, wire protocol, per-client limits."""

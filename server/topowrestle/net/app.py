@@ -1,35 +1,142 @@
-"""The HTTP application: static web client, health check and read-only game data.
+"""The FastAPI application: web client, lobby HTTP API, the ``/ws`` endpoint, health and metrics.
 
-The match websocket, lobby API and metrics arrive with the server issue; this module stays thin —
-it validates and forwards, it never computes game state itself.
+Routes (details in ``shared/protocol.md``):
+
+* ``POST /api/matches`` — create a match (optionally with a server-hosted bot in one seat) → its id,
+  the websocket path and join links for both seats and for spectators;
+* ``GET /api/matches`` — open matches (a seat free); ``GET /api/matches/{id}`` — one match's status;
+* ``GET /api/skeleton``, ``GET /api/moves`` — the data the client renders;
+* ``GET /healthz``; ``GET /metrics`` (Prometheus text); ``WS /ws`` — players and spectators;
+* ``/`` — the built web client (``client_web/dist``) or a placeholder page.
+
+This layer validates and forwards; rules live in ``topowrestle.match``.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
+import socket
+import sys
+from typing import Literal
 
-from fastapi import FastAPI
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi import FastAPI, HTTPException, Request, WebSocket
+from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
+from pydantic import BaseModel, ConfigDict, Field
 
-from topowrestle import REPO_ROOT, SHARED_DIR, __version__
+from topowrestle import REPO_ROOT, __version__
+from topowrestle.bots.brains import BOT_KINDS
+from topowrestle.match.errors import CloseCode, ErrorCode
+from topowrestle.match.manager import ServerFullError
+from topowrestle.match.messages import error_payload
+from topowrestle.match.settings import Settings
+from topowrestle.net.protocol import encode
+from topowrestle.net.server import GameServer
+from topowrestle.net.session import ClientSession
 
 CLIENT_DIST = REPO_ROOT / "client_web" / "dist"
 CLIENT_PLACEHOLDER = REPO_ROOT / "client_web" / "placeholder.html"
+WS_PATH = "/ws"
 
 
-def create_app() -> FastAPI:
-    """Build the FastAPI app (no global state: tests create as many as they like)."""
-    app = FastAPI(title="topowrestle", version=__version__, docs_url="/api/docs", openapi_url="/api/openapi.json")
-    skeleton_spec = json.loads((SHARED_DIR / "skeleton.json").read_text())
+class CreateMatch(BaseModel):
+    """Body of ``POST /api/matches`` (all optional)."""
+
+    model_config = ConfigDict(extra="forbid")
+    bot: Literal[BOT_KINDS] | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
+    bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
+
+
+def _links(match_id: str, seats: tuple[int, ...]) -> dict[str, str]:
+    links = {f"seat{s}": f"/?match={match_id}&seat={s}" for s in seats}
+    links["spectate"] = f"/?match={match_id}&spectate=1"
+    return links
+
+
+def _ws_url(request: Request) -> str:
+    """The websocket URL of this very server socket (for bots the server hosts itself)."""
+    host, port = request.scope.get("server") or (request.url.hostname, request.url.port)
+    if ":" in str(host):
+        host = f"[{host}]"
+    return f"ws://{host}:{port}{WS_PATH}"
+
+
+def create_app(settings: Settings | None = None, server: GameServer | None = None) -> FastAPI:
+    """Build the app around a ``GameServer`` (a new one from ``settings`` unless given)."""
+    game = server or GameServer(settings)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_app: FastAPI):
+        await game.start()
+        try:
+            yield
+        finally:
+            await game.stop()
+
+    app = FastAPI(title="topowrestle", version=__version__, docs_url="/api/docs", openapi_url="/api/openapi.json",
+                  lifespan=lifespan)
+    app.state.game = game
+    skeleton_spec = game.logic.skeleton.spec
+    catalogue = game.logic.catalogue
 
     @app.get("/healthz")
     def healthz() -> dict:
-        return {"status": "ok", "version": __version__}
+        return {"status": "ok", "version": __version__, "matches": len(game.manager.matches),
+                "connections": game.connections, "fsm": game.logic.offers is not None}
+
+    @app.get("/metrics", response_class=PlainTextResponse)
+    def metrics() -> PlainTextResponse:
+        return PlainTextResponse(game.metrics.render(), media_type="text/plain; version=0.0.4; charset=utf-8")
 
     @app.get("/api/skeleton")
     def skeleton() -> JSONResponse:
         return JSONResponse(skeleton_spec)
+
+    @app.get("/api/moves")
+    def moves() -> JSONResponse:
+        return JSONResponse({"moves": catalogue, "fsm": game.logic.offers is not None})
+
+    @app.post("/api/matches", status_code=201)
+    async def create_match(request: Request, body: CreateMatch | None = None) -> dict:
+        body = body or CreateMatch()
+        if body.bot is not None and len(game.bots) >= game.settings.max_bots:
+            raise HTTPException(503, detail={"code": ErrorCode.SERVER_FULL.value, "message": "no bot available"})
+        try:
+            runner = game.manager.create()
+        except ServerFullError as exc:
+            raise HTTPException(503, detail={"code": exc.code.value, "message": exc.message}) from None
+        human_seats = (0, 1) if body.bot is None else (1 - body.bot_seat,)
+        if body.bot is not None:
+            game.spawn_bot(_ws_url(request), runner.id, body.bot_seat, body.bot)
+        return {"id": runner.id, "ws": WS_PATH, "links": _links(runner.id, human_seats),
+                "bot": None if body.bot is None else {"kind": body.bot, "seat": body.bot_seat},
+                "status": await runner.status()}
+
+    @app.get("/api/matches")
+    def list_matches() -> dict:
+        return {"matches": game.manager.open_matches()}
+
+    @app.get("/api/matches/{match_id}")
+    async def match_status(match_id: str) -> dict:
+        runner = game.manager.get(match_id)
+        if runner is None:
+            raise HTTPException(404, detail={"code": ErrorCode.MATCH_NOT_FOUND.value,
+                                             "message": f"there is no match {match_id!r}"})
+        return await runner.status()
+
+    @app.websocket(WS_PATH)
+    async def websocket(ws: WebSocket) -> None:
+        if game.connections >= game.settings.max_connections:
+            await ws.accept()
+            await ws.send_bytes(encode(error_payload(ErrorCode.SERVER_FULL.value, "too many connections")))
+            await ws.close(int(CloseCode.TRY_AGAIN), ErrorCode.SERVER_FULL.value)
+            game.metrics.clients_dropped.inc("server_full")
+            return
+        game.connections += 1
+        try:
+            await ClientSession(ws, game).run()
+        finally:
+            game.connections -= 1
 
     if (CLIENT_DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=CLIENT_DIST, html=True), name="client")
@@ -42,9 +149,43 @@ def create_app() -> FastAPI:
     return app
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000) -> None:
+def uvicorn_config(app: FastAPI, settings: Settings, host: str, port: int, **extra):
+    """uvicorn configured from ``settings``: frame-size cap, keepalive, no compression (binary poses)."""
+    import uvicorn
+
+    return uvicorn.Config(app, host=host, port=port, ws="websockets-sansio", ws_max_size=settings.max_frame_bytes,
+                          ws_ping_interval=settings.keepalive_interval_s, ws_ping_timeout=settings.keepalive_timeout_s,
+                          ws_per_message_deflate=False, lifespan="on", **extra)
+
+
+def listening_socket(host: str, port: int, settings: Settings) -> socket.socket:
+    """The server's listening socket, bound, with ``SO_SNDBUF = send_buffer_bytes``.
+
+    Accepted connections inherit the send buffer size (Linux, BSD, macOS), which also switches off the
+    kernel's send-buffer autotuning: on loopback that would otherwise queue megabytes — seconds of
+    stale snapshots — for a client that stopped reading before its send ever blocks.
+    """
+    family, kind, proto, _, address = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)[0]
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, settings.send_buffer_bytes)
+    sock.bind(address)
+    sock.listen(2048)
+    sock.setblocking(False)
+    return sock
+
+
+def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None = None,
+          log_level: str = "info") -> None:
     """Run the server with uvicorn until interrupted; prints the address to open."""
     import uvicorn
 
-    print(f"topowrestle {__version__}: open http://{host}:{port}  (Ctrl+C to stop)", flush=True)
-    uvicorn.run(create_app(), host=host, port=port, log_level="info", ws_per_message_deflate=False)
+    settings = settings or Settings()
+    # Process-wide, set explicitly rather than inherited: how long the tick thread may keep the GIL while
+    # the event loop waits for it (and the reverse). It bounds the socket latency a running tick adds.
+    sys.setswitchinterval(settings.gil_switch_interval_s)
+    app = create_app(settings)
+    sock = listening_socket(host, port, settings)
+    print(f"topowrestle {__version__}: open http://{host}:{port}  (Ctrl+C to stop; tick {settings.tick_hz:g} Hz, "
+          f"snapshots {settings.snapshot_hz:g} Hz)", flush=True)
+    uvicorn.Server(uvicorn_config(app, settings, host, port, log_level=log_level)).run(sockets=[sock])

@@ -1,0 +1,94 @@
+"""``topowrestle bot``: run one bot against a server from the shell.
+
+    topowrestle bot --url http://127.0.0.1:8000 --match ID --seat 1 --kind escaper
+    topowrestle bot --url http://127.0.0.1:8000 --kind attacker      # creates a match, prints its links
+
+The bot speaks the documented protocol only (``shared/protocol.md``); it prints the match's events
+as they happen and exits when the match is over (0), or when it is refused or disconnected (1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import sys
+import urllib.request
+from urllib.parse import urlsplit, urlunsplit
+
+
+def websocket_url(url: str) -> str:
+    """``http(s)://host:port[/ws]`` or ``ws(s)://host:port[/ws]`` → the ``/ws`` websocket URL."""
+    parts = urlsplit(url if "://" in url else f"http://{url}")
+    scheme = {"http": "ws", "https": "wss", "ws": "ws", "wss": "wss"}.get(parts.scheme)
+    if scheme is None:
+        raise ValueError(f"--url must be http(s):// or ws(s)://, got {url!r}")
+    return urlunsplit((scheme, parts.netloc, parts.path if parts.path not in ("", "/") else "/ws", "", ""))
+
+
+def http_url(url: str) -> str:
+    parts = urlsplit(url if "://" in url else f"http://{url}")
+    scheme = {"ws": "http", "wss": "https"}.get(parts.scheme, parts.scheme)
+    return urlunsplit((scheme, parts.netloc, "", "", ""))
+
+
+def _create_match(url: str) -> dict:
+    request = urllib.request.Request(http_url(url) + "/api/matches", data=b"{}", method="POST",
+                                     headers={"content-type": "application/json"})
+    with urllib.request.urlopen(request, timeout=10) as response:
+        return json.loads(response.read())
+
+
+def _print_event(message: dict) -> None:
+    if message["type"] == "event":
+        fields = {k: v for k, v in message.items() if k not in ("type", "kind", "tick", "_received")}
+        print(f"tick {message['tick']:>6}  {message['kind']:<18} {json.dumps(fields)}", flush=True)
+    elif message["type"] == "error":
+        print(f"error: {message['code']}: {message['message']}", file=sys.stderr, flush=True)
+
+
+def _cmd_bot(args: argparse.Namespace) -> int:
+    from topowrestle.bots import ServerRefused, run_bot
+
+    try:
+        ws_url = websocket_url(args.url)
+    except ValueError as exc:
+        print(f"topowrestle bot: {exc}", file=sys.stderr)
+        return 2
+    match_id = args.match
+    if match_id is None and args.token is None:
+        created = _create_match(args.url)
+        match_id = created["id"]
+        base = http_url(args.url)
+        print(f"created match {match_id}: " + ", ".join(f"{k} {base}{v}" for k, v in created["links"].items()),
+              flush=True)
+    try:
+        report = asyncio.run(run_bot(ws_url, match_id, seat=args.seat, kind=args.kind, name=args.name or "",
+                                     token=args.token, rematches=args.rematches, on_message=_print_event))
+    except ServerRefused as exc:
+        print(f"topowrestle bot: refused: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"topowrestle bot: cannot connect to {ws_url}: {exc}", file=sys.stderr)
+        return 1
+    if report.result is None:
+        print(f"topowrestle bot: disconnected (close code {report.close_code})", file=sys.stderr)
+        return 1
+    print(f"seat {report.seat} ({report.kind}): match over — {json.dumps(report.result)}; "
+          f"{report.snapshots} snapshots", flush=True)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add ``topowrestle bot`` (called by ``topowrestle.cli``)."""
+    from topowrestle.bots.brains import BOT_KINDS
+
+    bot = subparsers.add_parser("bot", help="play one seat of a match with a bot (idle, attacker, escaper, sparring)")
+    bot.add_argument("--url", default="http://127.0.0.1:8000", help="the server (default: %(default)s)")
+    bot.add_argument("--match", help="match id (default: create a new match and print its links)")
+    bot.add_argument("--seat", type=int, choices=(0, 1), help="seat to ask for (default: the first free one)")
+    bot.add_argument("--kind", choices=BOT_KINDS, default="attacker", help="behaviour (default: %(default)s)")
+    bot.add_argument("--name", help="display name (default: '<kind> bot')")
+    bot.add_argument("--token", help="resume a held seat with its token instead of joining")
+    bot.add_argument("--rematches", type=int, default=0, help="rematches to ask for after the match")
+    bot.set_defaults(func=_cmd_bot)

@@ -1,0 +1,114 @@
+"""The one place the match talks to the FSM (``topowrestle.fsm``, docs/fsm-contract.md).
+
+Everything the rules need from the state machine goes through ``Offers``: which moves each seat may
+launch from where the bodies are (the paper's Fig. 6 icons), how far the current attack is, which
+tangles the attacker tracks now, whether a mid-way switch is possible and what counters the defender
+holds. Orientation is handled here once: the FSM always reads T_ab with rows = the wrestler that
+would attack, so seat 1's view of the free phase uses the transpose of seat 0's matrix.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from topowrestle.body import Skeleton
+from topowrestle.control.moves import Move
+from topowrestle.control.tasks import Tangle
+
+
+class FsmUnavailableError(RuntimeError):
+    """No usable FSM (package missing, ``shared/fsm.json`` missing, stale or malformed)."""
+
+
+@dataclass(frozen=True)
+class FreeView:
+    """The free/engaged phase: what each seat could launch as attacker right now.
+
+    ``attacks[s]``: move names seat ``s`` may pick; ``nodes[s]``: the FSM node located with seat ``s``
+    as the would-be attacker (None: not in the FSM, e.g. too far apart).
+    """
+
+    attacks: tuple[tuple[str, ...], tuple[str, ...]]
+    nodes: tuple[str | None, str | None]
+
+
+@dataclass(frozen=True)
+class AttackView:
+    """One tick of an attack, seen from the FSM.
+
+    ``progress`` 0..1 along the move's path to its designed state; ``tangles`` what the attacker should
+    track now; ``switches`` other moves the attacker may switch to from here; ``counters`` moves the
+    defender may launch (becoming the attacker); ``node`` the located FSM node (None: outside).
+    """
+
+    node: str | None
+    progress: float
+    tangles: tuple[Tangle, ...]
+    switches: tuple[str, ...]
+    counters: tuple[str, ...]
+
+
+class Offers:
+    """The FSM as the match sees it. Pure computation, no state between calls."""
+
+    def __init__(self, skeleton: Skeleton, fsm, relation) -> None:
+        self.skeleton = skeleton
+        self._fsm = fsm
+        self._relation = relation
+
+    @classmethod
+    def load(cls, skeleton: Skeleton, path: Path | None = None) -> Offers:
+        """Load the built FSM (``shared/fsm.json`` by default) or raise ``FsmUnavailableError``."""
+        try:
+            from topowrestle.fsm import FsmError, load_fsm, relation
+        except ImportError as exc:
+            raise FsmUnavailableError(f"the FSM package is not available: {exc}") from exc
+        try:
+            fsm = load_fsm(path)
+        except (FsmError, OSError, ValueError) as exc:
+            raise FsmUnavailableError(str(exc)) from exc
+        return cls(skeleton, fsm, relation)
+
+    def move(self, name: str) -> Move:
+        return self._fsm.move(name)
+
+    def moves(self) -> dict[str, Move]:
+        """Every move of the FSM by name (sorted): the catalogue players can be offered."""
+        return {name: self._fsm.move(name) for name in self._fsm.move_names}
+
+    def is_counter(self, name: str) -> bool:
+        """True for moves launched only as counters (by the defender, from a state under way)."""
+        return bool(self._fsm.is_counter(name))
+
+    def free(self, T_01: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> FreeView:
+        """Offers in the free phase; ``T_01`` is the writhe matrix with seat 0's segments as rows."""
+        attacks: list[tuple[str, ...]] = []
+        nodes: list[str | None] = []
+        for T_ab, q_a, q_b in ((T_01, q0, q1), (T_01.T, q1, q0)):
+            location = self._fsm.locate(T_ab, self._relation(self.skeleton, q_a, q_b))
+            nodes.append(location.node)
+            attacks.append(tuple(self._fsm.attacks(location.node)) if location.node is not None else ())
+        return FreeView((attacks[0], attacks[1]), (nodes[0], nodes[1]))
+
+    def start(self, move: str, T_ad: np.ndarray) -> tuple[Tangle, ...]:
+        """The tangles to track when ``move`` is launched (T_ad: attacker rows)."""
+        return tuple(self._fsm.next_tangles(move, T_ad))
+
+    def attack(self, move: str, T_ad: np.ndarray, q_a: np.ndarray, q_d: np.ndarray) -> AttackView:
+        """Where the attack ``move`` stands (``T_ad`` attacker × defender)."""
+        location = self._fsm.locate(T_ad, self._relation(self.skeleton, q_a, q_d))
+        node = location.node
+        # Switches follow the attack's own path (the global nearest node also counts a limb's incidental
+        # contacts, so it can sit on another move's path while this attack is half-formed).
+        switches = tuple(self._fsm.switches(move, T_ad))
+        counters = tuple(self._fsm.counters(node)) if node is not None else ()
+        return AttackView(node, float(self._fsm.progress(move, T_ad)), tuple(self._fsm.next_tangles(move, T_ad)),
+                          switches, counters)
+
+    def switch(self, from_move: str, to_move: str, T_ad: np.ndarray) -> tuple[Tangle, ...] | None:
+        """Tangles kept when switching mid-way, or None when the FSM has no such switch from here."""
+        kept = self._fsm.switch(from_move, to_move, T_ad)
+        return None if kept is None else tuple(kept)

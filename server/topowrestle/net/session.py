@@ -1,0 +1,219 @@
+"""One websocket connection: read → limit → validate → forward; write from a bounded outbox.
+
+Thin on purpose: the session knows the protocol and the per-client limits, never the rules. Its
+reader enforces, in order, binary frames only, the message-rate bucket, the size limit and the schema
+(``Protocol.decode``); each failure is answered with an ``error`` and spends one unit of the
+violation budget — when that is spent the connection is closed with 1008. Before join/resume any
+invalid or other message ends the connection (4001): unauthenticated connections get no slack.
+
+The writer drains the outbox; a send that stays blocked for ``send_stall_s`` (the client stopped
+reading) or an outbox that overflows drops the client at once, with no effect on the match (which
+only ever queues). A dropped player's seat is held by the match for a resume.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from typing import TYPE_CHECKING
+
+from starlette.websockets import WebSocket
+
+from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, GameError, JoinError, ProtocolError
+from topowrestle.match.game import PROTOCOL_VERSION
+from topowrestle.match.messages import Outgoing, error_payload
+from topowrestle.match.runner import MatchRunner
+from topowrestle.net.limits import TokenBucket
+from topowrestle.net.outbox import CloseRequest, Outbox
+from topowrestle.net.protocol import Join, Leave, MessageSpec, Ping, Resume, encode
+
+if TYPE_CHECKING:
+    from topowrestle.net.server import GameServer
+
+log = logging.getLogger("topowrestle.net")
+
+
+class ClientSession:
+    """A connection and the seat (or spectator place) it holds. Implements the match's ``Recipient``."""
+
+    def __init__(self, websocket: WebSocket, server: GameServer) -> None:
+        self.ws = websocket
+        self.server = server
+        self.settings = server.settings
+        self.metrics = server.metrics
+        self.outbox = Outbox(self.settings.outgoing_queue_len)
+        self.rate = TokenBucket(self.settings.rate_per_s, self.settings.rate_burst)
+        self.violations = TokenBucket(self.settings.violation_refill_per_s, self.settings.violation_burst)
+        self.runner: MatchRunner | None = None
+        self.seat: int | None = None
+        self.left = False
+        self._abort = asyncio.Event()
+
+    # ------------------------------------------------------------------ Recipient
+    def deliver(self, message: Outgoing) -> None:
+        if message.encoded is None:
+            message.encoded = encode(message.payload)  # once per message, shared by its recipients
+        if message.kind == "snapshot":
+            if self.outbox.put_snapshot(message.encoded):
+                self.metrics.dropped_messages.inc("out", "snapshot_superseded")
+        else:
+            self._queue(message.encoded, message.payload["type"])
+
+    def close(self, code: ErrorCode, message: str) -> None:
+        """Send ``error(code)`` and close with the matching close code once queued messages are out."""
+        self._send_error(code, message)
+        self.outbox.close(int(CLOSE_FOR.get(code, CloseCode.NORMAL)), code.value)
+
+    # ------------------------------------------------------------------ the connection
+    async def run(self) -> None:
+        """Serve the connection until it closes (either side) or is dropped."""
+        await self.ws.accept()
+        reader = asyncio.create_task(self._read(), name="ws-read")
+        writer = asyncio.create_task(self._write(), name="ws-write")
+        aborted = asyncio.create_task(self._abort.wait(), name="ws-abort")
+        try:
+            await asyncio.wait({reader, writer, aborted}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            for task in (reader, writer, aborted):
+                task.cancel()
+            for task in (reader, writer, aborted):
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task
+            if self.runner is not None and not self.left:
+                await self.runner.drop(self)
+            if self._abort.is_set():
+                # Dropped for not reading: try a close frame, but never wait on this client for long.
+                with contextlib.suppress(Exception):
+                    await asyncio.wait_for(self.ws.close(int(CloseCode.TOO_SLOW), ErrorCode.TOO_SLOW.value),
+                                           self.settings.close_timeout_s)
+
+    def _drop(self, reason: str) -> None:
+        """Stop serving this client now, without waiting for it (it is not reading)."""
+        if not self._abort.is_set():
+            self.metrics.clients_dropped.inc(reason)
+            self._abort.set()
+
+    async def _write(self) -> None:
+        while True:
+            item = await self.outbox.get()
+            if isinstance(item, CloseRequest):
+                with contextlib.suppress(Exception):
+                    await asyncio.wait_for(self.ws.close(item.code, item.reason), self.settings.close_timeout_s)
+                return
+            kind, data = item
+            try:
+                await asyncio.wait_for(self.ws.send_bytes(data), self.settings.send_stall_s)
+            except TimeoutError:
+                self._drop("too_slow")
+                return
+            except Exception: # any failure to write means the connection is gone
+                return
+            self.metrics.messages_out.inc(kind)
+
+    async def _read(self) -> None:
+        while True:
+            try:
+                if self.runner is None and not self.outbox.closing:
+                    message = await asyncio.wait_for(self.ws.receive(), self.settings.hello_timeout_s)
+                else:
+                    message = await self.ws.receive()
+            except TimeoutError:
+                self._refuse(JoinError(ErrorCode.JOIN_TIMEOUT, f"send join or resume within "
+                                                                 f"{self.settings.hello_timeout_s:g} s"), None)
+                continue
+            if message["type"] == "websocket.disconnect":
+                return
+            if self.outbox.closing:
+                continue  # closing: the rest of what the client says does not matter
+            await self._handle(message)
+
+    async def _handle(self, message: dict) -> None:
+        data = message.get("bytes")
+        if data is None:
+            self._violation(ProtocolError(ErrorCode.NOT_BINARY, "frames must be binary msgpack"), None)
+            return
+        if not self.rate.take():
+            self._violation(ProtocolError(ErrorCode.RATE_LIMITED, f"at most {self.settings.rate_per_s:g} "
+                                                                      f"messages/s; this one was dropped"), None)
+            return
+        try:
+            spec, msg = self.server.protocol.decode(data)
+        except ProtocolError as violation:
+            self._violation(violation, None)
+            return
+        self.metrics.messages_in.inc()
+        if self.runner is None:
+            if spec.hello:
+                await self._hello(msg)
+            else:
+                self._refuse(JoinError(ErrorCode.NOT_JOINED, "send join or resume first"), spec.type,
+                             close_code=CloseCode.BAD_HELLO)
+            return
+        self._dispatch(spec, msg)
+
+    def _dispatch(self, spec: MessageSpec, msg: object) -> None:
+        if spec.hello:
+            self._violation(ProtocolError(ErrorCode.ALREADY_JOINED, "this connection already joined"), spec.type)
+        elif isinstance(msg, Ping):
+            self._reply({"type": "pong", "id": msg.id, "time": time.monotonic()})
+        elif isinstance(msg, Leave):
+            self.left = True
+            task = asyncio.get_running_loop().create_task(self.runner.leave(self))
+            task.add_done_callback(lambda _: self.outbox.close(int(CloseCode.NORMAL), "left"))
+        elif self.seat is None:
+            self._violation(ProtocolError(ErrorCode.READ_ONLY, "spectators cannot send intents"), spec.type)
+        else:
+            self.runner.submit(self, msg)  # a full queue drops it (counted by the runner)
+
+    async def _hello(self, msg: Join | Resume) -> None:
+        manager = self.server.manager
+        try:
+            if msg.protocol != PROTOCOL_VERSION:
+                raise JoinError(ErrorCode.BAD_PROTOCOL, f"this server speaks protocol {PROTOCOL_VERSION}")
+            if isinstance(msg, Join):
+                runner = manager.get(msg.match)
+                if runner is None:
+                    raise JoinError(ErrorCode.MATCH_NOT_FOUND, f"there is no match {msg.match!r}")
+                result = await runner.join(self, msg.role, msg.seat, msg.name)
+                if result.token is not None:
+                    manager.remember_token(result.token, runner.id)
+            else:
+                runner = manager.find_by_token(msg.token)
+                if runner is None:
+                    raise JoinError(ErrorCode.BAD_TOKEN, "this seat token is unknown, expired or forfeited")
+                result = await runner.resume(self, msg.token)
+        except JoinError as refusal:
+            self.metrics.invalid_messages.inc(refusal.code.value)
+            self._refuse(refusal, "join" if isinstance(msg, Join) else "resume")
+            return
+        self.runner, self.seat = runner, result.seat
+
+    def _queue(self, data: bytes, kind: str) -> None:
+        if not self.outbox.put_reliable(data, kind):
+            self.metrics.dropped_messages.inc("out", "queue_full")
+            self._drop("too_slow")
+
+    def _reply(self, payload: dict) -> None:
+        """A message for this connection only (pong, error)."""
+        self._queue(encode(payload), payload["type"])
+
+    # ------------------------------------------------------------------ errors
+    def _send_error(self, code: ErrorCode, message: str, ref: str | None = None) -> None:
+        self._reply(error_payload(code.value, message, ref))
+
+    def _violation(self, violation: ProtocolError, ref: str | None) -> None:
+        self.metrics.invalid_messages.inc(violation.code.value)
+        if self.runner is None:
+            self._refuse(violation, ref, close_code=CloseCode.BAD_HELLO)
+            return
+        self._send_error(violation.code, violation.message, ref)
+        if not self.violations.take():
+            self.metrics.clients_dropped.inc("abuse")
+            self.close(ErrorCode.ABUSE, "too many invalid messages")
+
+    def _refuse(self, refusal: GameError, ref: str | None, close_code: int | None = None) -> None:
+        self._send_error(refusal.code, refusal.message, ref)
+        code = close_code if close_code is not None else CLOSE_FOR.get(refusal.code, CloseCode.BAD_HELLO)
+        self.outbox.close(int(code), refusal.code.value)

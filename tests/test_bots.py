@@ -1,0 +1,97 @@
+"""Bots: their navigation and escape, and ``topowrestle bot`` playing a match from the shell."""
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from topowrestle.bots.brains import ESCAPE_DRAGS, Brain, make_brain, placement, walk_toward
+from topowrestle.bots.client import Poses
+from topowrestle.match import Settings, build_logic
+from topowrestle.match.cli import http_url, websocket_url
+from topowrestle.match.headless import HeadlessMatch
+from topowrestle.net.live import LiveServer
+
+
+@pytest.mark.parametrize("relation, expected", [
+    ("behind", (-0.5, 0.0, 0.0)), ("front", (0.5, 0.0, math.pi)),
+    ("left", (0.0, 0.5, -math.pi / 2)), ("right", (0.0, -0.5, math.pi / 2)),
+])
+def test_placement_follows_the_move_files_convention(relation, expected):
+    x, y, heading = placement(relation, 0.5, (0.0, 0.0, 0.0))
+    assert (x, y) == pytest.approx(expected[:2], abs=1e-12)
+    assert math.cos(heading - expected[2]) == pytest.approx(1.0)
+
+
+def simulate_walk(start, goal, obstacle, steps=600, dt=1 / 30):
+    """Integrate the walk intents kinematically; the closest approach to the obstacle and the end."""
+    x, y, h = start
+    closest = math.inf
+    for _ in range(steps):
+        forward, left, turn = walk_toward((x, y, h), goal, obstacle, 0.6, 1.5)
+        x += (math.cos(h) * forward - math.sin(h) * left) * dt
+        y += (math.sin(h) * forward + math.cos(h) * left) * dt
+        h += turn * dt
+        closest = min(closest, math.hypot(x - obstacle[0], y - obstacle[1]))
+    return (x, y, h), closest
+
+
+def test_the_walk_reaches_a_placement_behind_the_opponent_by_going_around_it():
+    opponent = (0.8, 0.0, math.pi)
+    goal = placement("behind", 0.3, opponent)
+    end, closest = simulate_walk((-0.8, 0.0, 0.0), goal, opponent[:2])
+    assert math.hypot(end[0] - goal[0], end[1] - goal[1]) < 0.06
+    assert math.cos(end[2] - goal[2]) > 0.98
+    assert closest > 0.28  # circled at a distance until the last approach
+
+
+def test_the_escaper_kneels_with_two_ramped_drags_only_when_attacked():
+    logic = build_logic(Settings())
+    m = HeadlessMatch(logic)
+    welcome = m.join().welcome
+    brain = make_brain("escaper", 1, welcome, react_progress=0.3)
+    segments = np.stack([logic.skeleton.segments(logic.skeleton.neutral())] * 2)
+    poses = Poses(segments, np.zeros((2, 42)))
+    calm = {"phase": "free", "paused": False, "attacker": None, "progress": None, "clock": 1.0, "moves": []}
+    assert brain.on_snapshot(calm, poses) == []
+    attacked = {**calm, "phase": "attack", "attacker": 0, "progress": 0.4}
+    starts = brain.on_snapshot(attacked, poses)
+    assert [t for t, _ in starts] == ["drag_start"] * len(ESCAPE_DRAGS)
+    moved = brain.on_snapshot({**attacked, "clock": 1.0 + 1.0}, poses)
+    pelvis = next(f for t, f in moved if f["drag"] == 0)
+    grab = np.array(starts[0][1]["target"])
+    assert np.allclose(np.array(pelvis["target"]) - grab, ESCAPE_DRAGS[0][2], atol=1e-6)  # heading 0: world = body
+    assert [t for t, _ in brain.on_snapshot(calm, poses)] == ["drag_end"] * len(ESCAPE_DRAGS)
+
+
+def test_unknown_bot_kinds_are_refused():
+    with pytest.raises(ValueError, match="unknown bot kind"):
+        make_brain("ninja", 0, {})
+    assert Brain(0, {"moves": [{"name": "a", "counter": True}, {"name": "b", "counter": False}]}).catalogue == [
+        {"name": "b", "counter": False}]
+
+
+@pytest.mark.parametrize("url, ws, http", [
+    ("http://127.0.0.1:8000", "ws://127.0.0.1:8000/ws", "http://127.0.0.1:8000"),
+    ("https://example.org", "wss://example.org/ws", "https://example.org"),
+    ("ws://h:1/ws", "ws://h:1/ws", "http://h:1"),
+    ("h:1", "ws://h:1/ws", "http://h:1"),
+])
+def test_bot_urls(url, ws, http):
+    assert websocket_url(url) == ws and http_url(url) == http
+
+
+def test_the_bot_command_plays_a_match_to_its_end():
+    with LiveServer({"countdown_s": 0.5, "lock_hold_s": 1.0, "points_to_win": 1, "max_rounds": 1}) as server:
+        match_id = server.create_match()["id"]
+        command = [sys.executable, "-m", "topowrestle", "bot", "--url", server.base_url, "--match", match_id]
+        idle = subprocess.Popen([*command, "--seat", "1", "--kind", "idle"], stdout=subprocess.PIPE, text=True)
+        attacker = subprocess.run([*command, "--seat", "0", "--kind", "attacker"], capture_output=True, text=True,
+                                  timeout=180)
+        idle_out = idle.communicate(timeout=60)[0]
+    assert attacker.returncode == 0 and idle.returncode == 0, attacker.stderr
+    assert "move_started" in attacker.stdout and "lock" in attacker.stdout
+    assert 'match over — {"winner": 0, "reason": "points", "score": [1, 0]}' in attacker.stdout
+    assert "match over" in idle_out

@@ -1,0 +1,40 @@
+"""The app in-process (Starlette's test client): capacity limits answer as documented."""
+
+import msgpack
+from fastapi.testclient import TestClient
+from starlette.websockets import WebSocketDisconnect
+
+from topowrestle.match import Settings
+from topowrestle.net.app import create_app
+
+
+def test_creating_more_matches_than_max_matches_answers_503():
+    with TestClient(create_app(Settings(max_matches=1))) as client:
+        assert client.post("/api/matches").status_code == 201
+        refused = client.post("/api/matches")
+        assert refused.status_code == 503 and refused.json()["detail"]["code"] == "server_full"
+        assert client.post("/api/matches", json={"bot_seat": 3}).status_code == 422
+
+
+def test_connections_beyond_max_connections_are_closed_with_1013():
+    with (TestClient(create_app(Settings(max_connections=1))) as client, client.websocket_connect("/ws"),
+          client.websocket_connect("/ws") as second):
+        assert msgpack.unpackb(second.receive_bytes())["code"] == "server_full"
+        try:
+            second.receive_bytes()
+        except WebSocketDisconnect as closed:
+            assert closed.code == 1013
+        else:
+            raise AssertionError("the connection over the limit stayed open")
+
+
+def test_a_joined_player_gets_welcome_then_snapshots_with_float32_poses():
+    with TestClient(create_app(Settings())) as client:
+        match_id = client.post("/api/matches").json()["id"]
+        with client.websocket_connect("/ws") as ws:
+            ws.send_bytes(msgpack.packb({"type": "join", "protocol": 1, "match": match_id}))
+            welcome = msgpack.unpackb(ws.receive_bytes())
+            assert welcome["type"] == "welcome" and welcome["seat"] == 0 and len(welcome["token"]) == 32
+            while (message := msgpack.unpackb(ws.receive_bytes()))["type"] != "snapshot":
+                pass
+            assert len(message["segments"]) == 2 * 20 * 2 * 3 * 4 and len(message["q"]) == 2 * 42 * 4
