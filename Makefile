@@ -10,12 +10,13 @@ PY_STAMP := $(VENV)/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: help setup run test lint bench clean
+.PHONY: help setup run test lint bench clean client system-packages test-js
 
 help:
 	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
 	@echo "make test   set up, then ruff and every test"
 	@echo "make bench  set up, then print the benchmark figures"
+	@echo "make client build the web client (npm ci once, then Vite) into client_web/dist"
 	@echo "make clean  remove the virtualenv and build outputs"
 
 # The virtualenv is rebuilt only when the lock file or the project metadata change.
@@ -31,7 +32,33 @@ shared/fsm.json: shared/skeleton.json $(wildcard shared/moves/*.json) | $(PY_STA
 	@echo ">> building the wrestling FSM (shared/fsm.json) from shared/moves"
 	@$(BIN)/topowrestle fsm build
 
-setup: $(PY_STAMP) shared/fsm.json
+# The web client: npm ci installs exactly package-lock.json's versions (redone only when the package
+# files change); Vite rebuilds client_web/dist, which the server serves, when a source changed.
+CLIENT := client_web
+NPM_STAMP := $(CLIENT)/node_modules/.installed
+CLIENT_BUILD := $(CLIENT)/dist/index.html
+CLIENT_SOURCES := $(CLIENT)/index.html $(CLIENT)/vite.config.js $(wildcard $(CLIENT)/src/*)
+
+$(NPM_STAMP): $(CLIENT)/package.json $(CLIENT)/package-lock.json
+	@command -v npm >/dev/null || { echo "make: npm (Node.js >= 20) is needed to build the web client" >&2; exit 1; }
+	@echo ">> installing the web client's pinned npm packages (client_web/package-lock.json)"
+	@cd $(CLIENT) && npm ci --no-audit --no-fund --loglevel=error
+	@touch $@
+
+$(CLIENT_BUILD): $(NPM_STAMP) $(CLIENT_SOURCES)
+	@echo ">> building the web client (Vite -> client_web/dist)"
+	@cd $(CLIENT) && npm run --silent build -- --logLevel warn
+
+client: $(CLIENT_BUILD)
+
+# The browser tests drive Debian's Chromium and `fsm show` needs Graphviz; the script installs them once.
+system-packages:
+	@scripts/install-system-packages.sh
+
+test-js: $(NPM_STAMP)
+	@cd $(CLIENT) && npx vitest run
+
+setup: $(PY_STAMP) shared/fsm.json client
 
 run: setup
 	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)
@@ -39,11 +66,11 @@ run: setup
 lint: setup
 	@$(BIN)/ruff check server tests
 
-test: lint
+test: lint test-js system-packages
 	@$(BIN)/python -m pytest
 
 bench: setup
 	@OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/topowrestle bench $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) client_web/node_modules client_web/dist
+	rm -rf $(VENV) client_web/node_modules client_web/dist test-artifacts

@@ -94,7 +94,6 @@ def test_wrestlers_apart_or_turned_away_are_not_engaged(skeleton):
 
 
 def test_fsm_show_draws_states_by_tangles_and_edges_by_move(tmp_path):
-    import shutil
     import subprocess
     import sys
 
@@ -102,11 +101,12 @@ def test_fsm_show_draws_states_by_tangles_and_edges_by_move(tmp_path):
                          capture_output=True, text=True, timeout=60, check=True).stdout
     assert dot.startswith("digraph fsm {") and "cluster_behind" in dot
     assert "R arm × neck +" in dot and 'label="rear_choke"' in dot and "[Rear-choke hold]" in dot
-    if shutil.which("dot"):
-        out = tmp_path / "fsm.svg"
-        subprocess.run([sys.executable, "-m", "topowrestle", "fsm", "show", "--format", "svg", "--out", str(out)],
+    # svg and png go through Graphviz, which scripts/install-system-packages.sh installs (make test).
+    for fmt, magic in (("svg", b"<?xml"), ("png", b"\x89PNG")):
+        out = tmp_path / f"fsm.{fmt}"
+        subprocess.run([sys.executable, "-m", "topowrestle", "fsm", "show", "--format", fmt, "--out", str(out)],
                        timeout=60, check=True)
-        assert out.read_text().lstrip().startswith("<?xml")
+        assert out.read_bytes().lstrip().startswith(magic)
 
 
 def test_fsm_check_accepts_the_committed_file():

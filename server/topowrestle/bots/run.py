@@ -44,10 +44,18 @@ async def play(client: GameClient, brain: Brain | None, report: BotReport, remat
     try:
         while deadline is None or time.monotonic() < deadline:
             timeout = None if deadline is None else max(0.01, deadline - time.monotonic())
+            if alone_timeout is not None:
+                # Wake up now and then even when nothing arrives: a paused or finished match sends no
+                # snapshots, and a bot alone in it must still notice and go.
+                timeout = 1.0 if timeout is None else min(timeout, 1.0)
             try:
                 message = await client.recv(timeout=timeout)
             except TimeoutError:
-                break
+                if deadline is not None and time.monotonic() >= deadline:
+                    break
+                if alone_timeout is not None and time.monotonic() - alone_since > alone_timeout:
+                    break
+                continue
             if on_message is not None:
                 on_message(message)
             kind = message["type"]

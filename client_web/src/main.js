@@ -1,0 +1,48 @@
+// Entry point: the URL decides what is on screen. "/" is the lobby; a match link ("/?match=ID…")
+// is the match view. Navigation between them uses the history API, so Back returns to the lobby
+// and a reload of a match tab resumes its seat (the token is kept in sessionStorage).
+
+import './styles.css';
+import { toggleHelp } from './help.js';
+import { parseLink } from './links.js';
+import { Lobby } from './lobby.js';
+import { MatchView } from './match-view.js';
+
+let matchView = null;
+
+const lobby = new Lobby({ enter: (path) => navigate(path) });
+
+function navigate(path) {
+  history.pushState(null, '', path);
+  route();
+}
+
+function exitToLobby(notice) {
+  matchView = null;
+  history.pushState(null, '', '/');
+  lobby.show(notice);
+}
+
+function route(notice = null) {
+  if (matchView) {
+    // Leaving a match by navigation (Back button, another link): the seat stays held for a resume.
+    matchView.dispose();
+    matchView = null;
+  }
+  const link = parseLink(location.search);
+  if (link.kind !== 'match') {
+    lobby.show(link.kind === 'bad' ? { text: link.reason, tone: 'error' } : notice);
+    return;
+  }
+  lobby.hide();
+  matchView = new MatchView(link, { exit: exitToLobby, navigate, name: lobby.playerName() });
+}
+
+window.addEventListener('popstate', () => route());
+window.addEventListener('keydown', (event) => {
+  // H opens the help from the lobby too (the match view has its own keyboard handling).
+  if (!matchView && event.code === 'KeyH' && !(event.target instanceof HTMLInputElement)) toggleHelp();
+});
+// For the browser tests and curious players: the live match view, read-only by convention.
+Object.defineProperty(window, 'topowrestle', { get: () => ({ match: matchView }) });
+route();

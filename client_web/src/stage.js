@@ -1,0 +1,175 @@
+// The 3D stage: renderer, camera with orbit controls, lights, the mat. World axes are the server's
+// (metres, z up, floor at z = 0), so streamed coordinates are used as they come; only the camera is
+// told that z is up.
+
+import {
+  AmbientLight, CircleGeometry, Color, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh,
+  MeshStandardMaterial, PCFShadowMap, PerspectiveCamera, PlaneGeometry, RingGeometry, Scene,
+  SRGBColorSpace, Vector3, WebGLRenderer,
+} from 'three';
+import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+
+/** Half the side of the square the server keeps wrestlers and drag targets in (arena_half_extent_m). */
+export const ARENA_HALF_EXTENT = 4.0;
+const EYE_HEIGHT = 0.9; // the camera looks at chest height of a standing wrestler
+const BACKGROUND = new Color(0x17151f);
+/** Dynamic resolution: aim for frames between these durations (ms) by changing the pixel ratio. */
+const SLOW_FRAME_MS = 45;
+const FAST_FRAME_MS = 22;
+const MIN_PIXEL_RATIO = 0.5;
+
+export class Stage {
+  /** @param {HTMLElement} container  the element the canvas fills (its size is followed) */
+  constructor(container) {
+    this.container = container;
+    this.renderer = new WebGLRenderer({ antialias: true });
+    this.maxPixelRatio = Math.min(window.devicePixelRatio, 2);
+    this.renderer.setPixelRatio(this.maxPixelRatio);
+    this.frameMs = null; // smoothed frame interval
+    this.lastFrame = null;
+    this.lastAdapt = 0;
+    this.renderer.outputColorSpace = SRGBColorSpace;
+    this.renderer.shadowMap.enabled = true;
+    this.renderer.shadowMap.type = PCFShadowMap;
+    this.canvas = this.renderer.domElement;
+    // The canvas handles touches itself (drags and orbiting); the browser must not scroll or zoom.
+    this.canvas.style.touchAction = 'none';
+    container.appendChild(this.canvas);
+
+    this.scene = new Scene();
+    this.scene.background = BACKGROUND;
+    this.scene.fog = new Fog(BACKGROUND, 14, 30);
+
+    this.camera = new PerspectiveCamera(45, 1, 0.05, 100);
+    this.camera.up.set(0, 0, 1); // before OrbitControls reads it
+    this.camera.position.set(0, -5.2, 2.4);
+    this.controls = new OrbitControls(this.camera, this.canvas);
+    this.controls.target.set(0, 0, EYE_HEIGHT);
+    this.controls.enableDamping = true;
+    this.controls.minDistance = 1.5;
+    this.controls.maxDistance = 14;
+    this.controls.maxPolarAngle = Math.PI * 0.49; // never under the mat
+    this.controls.enablePan = false; // the camera follows the wrestlers instead
+    this.controls.update();
+
+    this.addLights();
+    this.addMat();
+    this.resizeObserver = new ResizeObserver(() => this.resize());
+    this.resizeObserver.observe(container);
+    this.resize();
+  }
+
+  addLights() {
+    this.scene.add(new HemisphereLight(0xdfe6ff, 0x2a2233, 1.1));
+    this.scene.add(new AmbientLight(0xffffff, 0.25));
+    const sun = new DirectionalLight(0xffffff, 2.2);
+    sun.position.set(3, -4, 8);
+    sun.castShadow = true;
+    sun.shadow.mapSize.set(1024, 1024);
+    const s = sun.shadow.camera;
+    s.left = -ARENA_HALF_EXTENT; s.right = ARENA_HALF_EXTENT; s.top = ARENA_HALF_EXTENT; s.bottom = -ARENA_HALF_EXTENT;
+    s.near = 1; s.far = 20;
+    sun.shadow.bias = -0.0005;
+    this.scene.add(sun);
+  }
+
+  /** A wrestling mat: the square arena, the competition circle and the centre circle. */
+  addMat() {
+    const flat = (geometry, color, z) => {
+      const mesh = new Mesh(geometry, new MeshStandardMaterial({ color, roughness: 0.9 }));
+      mesh.position.z = z; // tiny steps in z keep coplanar layers from flickering
+      mesh.receiveShadow = true;
+      this.scene.add(mesh);
+      return mesh;
+    };
+    const side = 2 * ARENA_HALF_EXTENT;
+    flat(new PlaneGeometry(side + 1.2, side + 1.2), 0x2b3a67, 0);
+    flat(new CircleGeometry(ARENA_HALF_EXTENT - 0.15, 96), 0xc9a227, 0.002);
+    flat(new CircleGeometry(ARENA_HALF_EXTENT - 0.9, 96), 0x3b5bab, 0.004);
+    flat(new RingGeometry(0.5, 0.53, 64), 0x9fb0dc, 0.006);
+    const grid = new GridHelper(60, 60, 0x2a2838, 0x221f2d);
+    grid.rotation.x = Math.PI / 2; // GridHelper lies in xz; our floor is xy
+    grid.position.z = -0.01;
+    this.scene.add(grid);
+  }
+
+  add(object) {
+    this.scene.add(object);
+  }
+
+  /** Slides the orbit centre (and the camera with it) toward `point`'s x, y: follows the wrestlers. */
+  follow(point, rate = 0.05) {
+    const target = this.controls.target;
+    const delta = new Vector3(point.x - target.x, point.y - target.y, 0).multiplyScalar(rate);
+    target.add(delta);
+    this.camera.position.add(delta);
+  }
+
+  /** Puts the camera behind-and-beside a wrestler standing at `from` and facing `toward`. */
+  lookFrom(from, toward) {
+    const dir = new Vector3(toward.x - from.x, toward.y - from.y, 0);
+    if (dir.lengthSq() < 1e-6) dir.set(1, 0, 0);
+    dir.normalize();
+    const mid = new Vector3((from.x + toward.x) / 2, (from.y + toward.y) / 2, EYE_HEIGHT);
+    const sideways = new Vector3(-dir.y, dir.x, 0);
+    this.controls.target.copy(mid);
+    this.camera.position.copy(mid).addScaledVector(dir, -3.4).addScaledVector(sideways, -2.9).setZ(2.4);
+    this.controls.update();
+  }
+
+  /** Client-space (CSS pixel) position of world point `p` ({x, y, z}) as the camera sees it now. */
+  toClient(p) {
+    const v = new Vector3(p.x, p.y, p.z).project(this.camera);
+    const rect = this.canvas.getBoundingClientRect();
+    return { x: rect.left + ((v.x + 1) / 2) * rect.width, y: rect.top + ((1 - v.y) / 2) * rect.height };
+  }
+
+  resize() {
+    const { clientWidth: w, clientHeight: h } = this.container;
+    if (!w || !h) return;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  /** Runs `onFrame(nowMs)` then draws, once per display frame. */
+  start(onFrame) {
+    this.renderer.setAnimationLoop((now) => {
+      this.adaptResolution(now);
+      onFrame(now);
+      this.controls.update();
+      this.renderer.render(this.scene, this.camera);
+    });
+  }
+
+  /**
+   * A slow GPU (or a software renderer) gets fewer pixels rather than a choppy game: the pixel ratio
+   * drops while frames are slow and climbs back when they are fast, re-judged once a second.
+   */
+  adaptResolution(now) {
+    if (this.lastFrame !== null) {
+      const dt = Math.min(1000, now - this.lastFrame);
+      this.frameMs = this.frameMs === null ? dt : 0.9 * this.frameMs + 0.1 * dt;
+    }
+    this.lastFrame = now;
+    if (this.frameMs === null || now - this.lastAdapt < 1000) return;
+    this.lastAdapt = now;
+    const ratio = this.renderer.getPixelRatio();
+    let next = ratio;
+    if (this.frameMs > SLOW_FRAME_MS) next = Math.max(MIN_PIXEL_RATIO, ratio * 0.75);
+    else if (this.frameMs < FAST_FRAME_MS) next = Math.min(this.maxPixelRatio, ratio * 1.15);
+    if (Math.abs(next - ratio) > 0.01) {
+      this.renderer.setPixelRatio(next);
+      this.resize();
+    }
+  }
+
+  dispose() {
+    this.renderer.setAnimationLoop(null);
+    this.resizeObserver.disconnect();
+    this.controls.dispose();
+    this.renderer.dispose();
+    this.renderer.forceContextLoss(); // browsers allow only a few live WebGL contexts per page
+    this.canvas.remove();
+  }
+}
