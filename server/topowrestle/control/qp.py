@@ -23,7 +23,8 @@ INF = 1e20  # what the solvers treat as "no bound"
 
 @dataclass
 class QProblem:
-    """minimise ½xᵀPx + qᵀx  s.t.  lb ≤ x ≤ ub,  l ≤ Ax ≤ u.  P (n, n), A (m, n); row_names (m,)."""
+    """minimise ½xᵀPx + qᵀx  s.t.  lb ≤ x ≤ ub,  l ≤ Ax ≤ u.  P (n, n), A (m, n); ``row_groups`` maps
+    each limit's name to its slice of rows (for inspection and tests)."""
 
     P: np.ndarray
     q: np.ndarray

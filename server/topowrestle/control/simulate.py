@@ -53,9 +53,8 @@ class ScriptedDrag:
 
 def kneel_script(skeleton: Skeleton, react_at: float, duration: float = 0.35) -> list[ScriptedDrag]:
     """The paper's escape from a rear choke (§4.4): at ``react_at`` seconds drop quickly to the knees,
-    ducking the head forward and down out of the attacker's arm (pelvis −0.5 m, head −0.75 m)."""
-    forward = 0.0  # offsets are world-frame; the defender of a scenario faces +x
-    del forward
+    ducking the head forward and down out of the attacker's arm (pelvis −0.5 m, head −0.75 m).
+    Offsets are world-frame: the defender of a scenario stands at the origin facing +x."""
     return [
         ScriptedDrag(skeleton.segment_index["pelvis_l"], 0.0, react_at, duration, np.array([0.15, 0.0, -0.5]), 1e9),
         ScriptedDrag(skeleton.segment_index["head"], 0.5, react_at, duration, np.array([0.45, 0.0, -0.75]), 1e9),
