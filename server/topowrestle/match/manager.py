@@ -83,11 +83,12 @@ class MatchManager:
             self.executor.shutdown(wait=False, cancel_futures=True)
 
     # ------------------------------------------------------------------ matches
-    def create(self) -> MatchRunner:
-        """A new match, its loop started. Raises ``ServerFullError`` at ``max_matches``."""
+    def create(self, match_id: str | None = None) -> MatchRunner:
+        """A new match, its loop started, with a random id (or ``match_id``: the caller checks it is free).
+        Raises ``ServerFullError`` at ``max_matches``."""
         if len(self.matches) >= self.settings.max_matches:
             raise ServerFullError(f"this server already runs {len(self.matches)} matches")
-        match_id = secrets.token_urlsafe(MATCH_ID_BYTES)
+        match_id = match_id or secrets.token_urlsafe(MATCH_ID_BYTES)
         runner = MatchRunner(match_id, self.logic, self.metrics, self.executor, self.tick_gate)
         self.matches[match_id] = runner
         runner.start()

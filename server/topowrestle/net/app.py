@@ -30,7 +30,7 @@ from topowrestle.match.errors import CloseCode, ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.messages import error_payload
 from topowrestle.match.settings import Settings
-from topowrestle.net.protocol import encode
+from topowrestle.net.protocol import MATCH_ID_PATTERN, encode
 from topowrestle.net.server import GameServer
 from topowrestle.net.session import ClientSession
 
@@ -45,6 +45,8 @@ class CreateMatch(BaseModel):
     model_config = ConfigDict(extra="forbid")
     bot: Literal[BOT_KINDS] | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
+    id: str | None = Field(None, pattern=MATCH_ID_PATTERN.pattern,
+                           description="a chosen match id (e.g. a fixed demo match); 409 if it is taken")
 
 
 def _links(match_id: str, seats: tuple[int, ...]) -> dict[str, str]:
@@ -101,8 +103,11 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
         body = body or CreateMatch()
         if body.bot is not None and len(game.bots) >= game.settings.max_bots:
             raise HTTPException(503, detail={"code": ErrorCode.SERVER_FULL.value, "message": "no bot available"})
+        if body.id is not None and game.manager.get(body.id) is not None:
+            raise HTTPException(409, detail={"code": "match_exists",
+                                             "message": f"there already is a match {body.id!r}"})
         try:
-            runner = game.manager.create()
+            runner = game.manager.create(body.id)
         except ServerFullError as exc:
             raise HTTPException(503, detail={"code": exc.code.value, "message": exc.message}) from None
         human_seats = (0, 1) if body.bot is None else (1 - body.bot_seat,)

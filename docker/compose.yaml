@@ -1,0 +1,50 @@
+# A local match:
+#   docker compose -f docker/compose.yaml up                 # the game on http://localhost:8000
+#   docker compose -f docker/compose.yaml --profile bots up  # + two bots playing each other; watch at
+#                                                            #   http://localhost:8000/?match=demo&spectate=1
+# The bots meet in the match with the fixed id "demo": both run `topowrestle bot --match demo --create`,
+# which creates that match on the server unless it exists (POST /api/matches {"id": "demo"}, 409 if
+# taken) and then takes its seat. tests/test_docker.py runs these very commands as local processes.
+name: topowrestle
+
+# Every service runs the same image; each says how to build it, so `up` never tries to pull it.
+x-image: &image
+  build:
+    context: ..
+    dockerfile: docker/Dockerfile
+  image: topowrestle:local
+
+services:
+  server:
+    <<: *image
+    command: ["topowrestle", "serve", "--host", "0.0.0.0", "--port", "8000"]
+    ports:
+      - "8000:8000"
+    healthcheck:
+      test: ["CMD", "python", "-c",
+             "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]
+      interval: 10s
+      timeout: 3s
+      start_period: 20s
+      retries: 3
+    restart: unless-stopped
+
+  bot-attacker:
+    <<: *image
+    profiles: ["bots"]
+    command: ["topowrestle", "bot", "--url", "http://server:8000", "--match", "demo", "--create",
+              "--seat", "0", "--kind", "attacker", "--rematches", "1000"]
+    depends_on:
+      server:
+        condition: service_healthy
+    restart: on-failure
+
+  bot-escaper:
+    <<: *image
+    profiles: ["bots"]
+    command: ["topowrestle", "bot", "--url", "http://server:8000", "--match", "demo", "--create",
+              "--seat", "1", "--kind", "escaper", "--rematches", "1000"]
+    depends_on:
+      server:
+        condition: service_healthy
+    restart: on-failure
