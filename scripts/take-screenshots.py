@@ -9,7 +9,6 @@ loopback port, Debian's Chromium); run after `make client`:
 from __future__ import annotations
 
 import sys
-import tempfile
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -25,17 +24,17 @@ SIZE = {"width": 1280, "height": 800}
 
 def main() -> int:
     OUT.mkdir(parents=True, exist_ok=True)
-    server = start_server(SERVER_SETTINGS, Path(tempfile.mkdtemp()) / "server.log")
+    server = start_server(SERVER_SETTINGS)
     try:
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
             page = browser.new_page(viewport=SIZE)
-            page.goto(server.base)
+            page.goto(server.base_url)
             page.fill("#player-name", "Ana")
             page.wait_for_timeout(1500)  # the open-matches list
             page.screenshot(path=str(OUT / "lobby.png"))
-            match = server.post("/api/matches", {"bot": "attacker", "bot_seat": 1})
-            page.goto(server.base + match["links"]["seat0"])
+            match = server.create_match(**{"bot": "attacker", "bot_seat": 1})
+            page.goto(server.base_url + match["links"]["seat0"])
             page.click("#hud-ready")
 
             def hold_under_way():

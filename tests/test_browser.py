@@ -30,7 +30,7 @@ from browser.harness import (
 
 def test_play_against_a_bot_from_the_lobby(fresh_server, open_page):  # noqa: F811
     tab = open_page()
-    tab.page.goto(fresh_server.base)
+    tab.page.goto(fresh_server.base_url)
     assert_not_blank(screenshot(tab, "lobby"))
     tab.page.click("#play-bot")
     joined(tab)
@@ -51,9 +51,9 @@ def test_play_against_a_bot_from_the_lobby(fresh_server, open_page):  # noqa: F8
 
 
 def test_touch_drags_move_the_wrestler(fresh_server, open_page):  # noqa: F811
-    match = fresh_server.post("/api/matches", {"bot": "idle", "bot_seat": 1})
+    match = fresh_server.create_match(**{"bot": "idle", "bot_seat": 1})
     tab = open_page(has_touch=True)
-    tab.page.goto(fresh_server.base + match["links"]["seat0"])
+    tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
     joined(tab)
     hand = segment_index(tab, HAND_R)
     with Spectator(fresh_server.ws_url, match["id"]) as spectator:
@@ -75,9 +75,9 @@ def test_touch_drags_move_the_wrestler(fresh_server, open_page):  # noqa: F811
 
 # ----------------------------------------------------------------------------------- telling the player what went wrong
 def test_number_keys_pick_the_offered_moves(fresh_server, open_page):  # noqa: F811
-    match = fresh_server.post("/api/matches", {"bot": "idle", "bot_seat": 1})
+    match = fresh_server.create_match(**{"bot": "idle", "bot_seat": 1})
     tab = open_page()
-    tab.page.goto(fresh_server.base + match["links"]["seat0"])
+    tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
     joined(tab)
     press(tab, "#hud-ready")
     wait_until(lambda: tab.match("m.latest.phase") in ("free", "engaged"), 30, what="the round to start")
@@ -88,21 +88,21 @@ def test_number_keys_pick_the_offered_moves(fresh_server, open_page):  # noqa: F
 
 def test_a_link_to_a_match_that_does_not_exist_says_so_in_the_lobby(fresh_server, open_page):  # noqa: F811
     tab = open_page()
-    tab.page.goto(fresh_server.base + "/?match=NoSuchMatch0&seat=1")
+    tab.page.goto(fresh_server.base_url + "/?match=NoSuchMatch0&seat=1")
     tab.page.wait_for_selector("#lobby-notice:not([hidden])")
     assert "does not exist" in tab.text("#lobby-notice")
-    tab.page.goto(fresh_server.base + "/?match=not*a*match")
+    tab.page.goto(fresh_server.base_url + "/?match=not*a*match")
     tab.page.wait_for_selector("#lobby-notice:not([hidden])")
     assert "broken" in tab.text("#lobby-notice")
 
 
 def test_a_full_match_says_so_and_offers_to_watch(fresh_server, open_page):  # noqa: F811
-    match = fresh_server.post("/api/matches", {"bot": "idle", "bot_seat": 1})
+    match = fresh_server.create_match(**{"bot": "idle", "bot_seat": 1})
     first = open_page()
-    first.page.goto(fresh_server.base + match["links"]["seat0"])
+    first.page.goto(fresh_server.base_url + match["links"]["seat0"])
     joined(first)
     second = open_page()
-    second.page.goto(fresh_server.base + f"/?match={match['id']}")
+    second.page.goto(fresh_server.base_url + f"/?match={match['id']}")
     second.page.wait_for_selector("#lobby-notice:not([hidden])")
     assert "full" in second.text("#lobby-notice")
     second.page.click("#lobby-notice button")
@@ -112,9 +112,9 @@ def test_a_full_match_says_so_and_offers_to_watch(fresh_server, open_page):  # n
 
 
 def test_a_lost_connection_is_shown_and_the_seat_resumed_with_its_token(fresh_server, open_page):  # noqa: F811
-    match = fresh_server.post("/api/matches", {"bot": "idle", "bot_seat": 1})
+    match = fresh_server.create_match(**{"bot": "idle", "bot_seat": 1})
     tab = open_page()
-    tab.page.goto(fresh_server.base + match["links"]["seat0"])
+    tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
     joined(tab)
     token = tab.match("m.connection.token")
     # Record what the connection notice says while the link is down (it may be up only briefly).
@@ -137,7 +137,7 @@ def test_a_lost_connection_is_shown_and_the_seat_resumed_with_its_token(fresh_se
 
 def test_how_to_play_opens_with_h_and_closes_with_escape(fresh_server, open_page):  # noqa: F811
     tab = open_page()
-    tab.page.goto(fresh_server.base)
+    tab.page.goto(fresh_server.base_url)
     tab.page.keyboard.press("h")
     dialog = tab.page.locator("#help")
     assert dialog.is_visible()

@@ -34,7 +34,7 @@ def two_players(browser, live_server):  # noqa: F811
     """Tab A creates a match in the lobby and enters it; tab B opens the share link."""
     contexts: list = []
     a, b = new_tab(browser, contexts), new_tab(browser, contexts)
-    a.page.goto(live_server.base)
+    a.page.goto(live_server.base_url)
     a.page.click("#create-match")
     a.page.wait_for_selector("#share:not([hidden])")
     link = a.page.input_value("#share-link")

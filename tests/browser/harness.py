@@ -9,16 +9,11 @@ Playwright never downloads one. Everything talks to 127.0.0.1 only.
 from __future__ import annotations
 
 import asyncio
-import json
 import math
 import os
-import socket
 import struct
-import subprocess
-import sys
 import threading
 import time
-import urllib.request
 import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
@@ -26,6 +21,8 @@ from pathlib import Path
 
 import msgpack
 import pytest
+
+from topowrestle.net.live import LiveServer
 
 REPO = Path(__file__).resolve().parents[2]
 CLIENT_DIST = REPO / "client_web" / "dist" / "index.html"
@@ -44,67 +41,22 @@ SERVER_SETTINGS = {"countdown_s": "1.0", "round_s": "300", "intermission_s": "1.
                    "attack_stall_s": "60"}
 
 
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@dataclass
-class LiveServer:
-    base: str
-    process: subprocess.Popen
-    log_path: Path
-
-    @property
-    def ws_url(self) -> str:
-        return self.base.replace("http", "ws", 1) + "/ws"
-
-    def post(self, path: str, body: dict | None = None) -> dict:
-        request = urllib.request.Request(self.base + path, data=json.dumps(body or {}).encode(), method="POST",
-                                         headers={"content-type": "application/json"})
-        with urllib.request.urlopen(request, timeout=10) as response:
-            return json.loads(response.read())
-
-    def get(self, path: str) -> dict:
-        with urllib.request.urlopen(self.base + path, timeout=10) as response:
-            return json.loads(response.read())
-
-
-def start_server(settings: dict[str, str], log_path: Path) -> LiveServer:
-    """``topowrestle serve`` on a free loopback port, waited for until /healthz answers."""
-    port = free_port()
-    sets = [arg for name, value in settings.items() for arg in ("--set", f"{name}={value}")]
-    log = log_path.open("w")
-    process = subprocess.Popen([sys.executable, "-m", "topowrestle", "serve", "--port", str(port),
-                                "--log-level", "warning", *sets], stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
-    server = LiveServer(f"http://127.0.0.1:{port}", process, log_path)
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline:
-        try:
-            server.get("/healthz")
-            return server
-        except OSError:
-            if process.poll() is not None:
-                break
-            time.sleep(0.1)
-    process.kill()
-    pytest.fail(f"the server did not start:\n{log_path.read_text()}")
+def start_server(settings: dict[str, str]) -> LiveServer:
+    """``topowrestle serve`` on a free loopback port (``topowrestle.net.live``), up once /healthz answers."""
+    try:
+        return LiveServer(settings).__enter__()
+    except RuntimeError as exc:
+        pytest.fail(str(exc))
 
 
 def stop_server(server: LiveServer) -> None:
-    server.process.terminate()
-    try:
-        server.process.wait(timeout=15)
-    except subprocess.TimeoutExpired:
-        server.process.kill()
-        server.process.wait(timeout=5)
+    server.__exit__(None, None, None)
 
 
 def _served(tmp_path_factory) -> Iterator[LiveServer]:
     if not CLIENT_DIST.is_file():
         pytest.fail("the web client is not built: run `make client` (or `make test`, which builds it)")
-    server = start_server(SERVER_SETTINGS, tmp_path_factory.mktemp("server") / "server.log")
+    server = start_server(SERVER_SETTINGS)
     yield server
     stop_server(server)
 
