@@ -117,6 +117,10 @@ def test_sim_command_reports_json_and_records_every_tick(tmp_path):
     (["--move", "no_such_move"], "unknown move"),
     (["--move", "rear_choke", "--defender", "drag-script"], "--defender takes"),
     (["--move", "rear_choke", "--defender", "drag-script", "/nonexistent.json"], "cannot read drag script"),
+    (["--move", "rear_choke", "--ticks", "0"], "outside [1, 1000000]"),
+    (["--move", "rear_choke", "--ticks", "many"], "is not an integer"),
+    (["--move", "rear_choke", "--hz", "0"], "outside [1.0, 1000.0]"),
+    (["--move", "rear_choke", "--defender", "kneel", "--react-at", "-1"], "outside [0.0, 3600.0]"),
 ])
 def test_sim_command_rejects_bad_arguments_clearly(args, message):
     proc = subprocess.run([sys.executable, "-m", "topowrestle", "sim", *args], capture_output=True, text=True,

@@ -103,6 +103,21 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bounded(kind: type, lo: float, hi: float):
+    """An argparse type: a number of ``kind`` within [lo, hi], with a clear message otherwise."""
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a{'n integer' if kind is int else ' number'}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{text} is outside [{lo}, {hi}]")
+        return value
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="topowrestle",
@@ -132,10 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--move", required=True, help="a move name from shared/moves")
     sim.add_argument("--defender", nargs="+", default=["idle"], metavar="KIND",
                      help="idle | kneel | drag-script FILE (default: idle)")
-    sim.add_argument("--react-at", type=float, default=0.2, metavar="S",
+    sim.add_argument("--react-at", type=_bounded(float, 0.0, 3600.0), default=0.2, metavar="S",
                      help="when the kneeling defender reacts, seconds (default: %(default)s)")
-    sim.add_argument("--ticks", type=int, default=600, help="ticks to simulate (default: %(default)s)")
-    sim.add_argument("--hz", type=float, default=60.0, help="tick rate (default: %(default)s)")
+    sim.add_argument("--ticks", type=_bounded(int, 1, 1_000_000), default=600,
+                     help="ticks to simulate, 1 to 1000000 (default: %(default)s)")
+    sim.add_argument("--hz", type=_bounded(float, 1.0, 1000.0), default=60.0,
+                     help="tick rate, 1 to 1000 Hz (default: %(default)s)")
     sim.add_argument("--solver", choices=sorted(SOLVERS), default=DEFAULT_SOLVER, help="QP backend")
     sim.add_argument("--json", action="store_true", help="print the report as JSON")
     sim.add_argument("--record", metavar="FILE", help="write both wrestlers' q for every tick (JSON)")
