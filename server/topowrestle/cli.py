@@ -13,7 +13,7 @@ PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli")
 
 def _cmd_serve(args: argparse.Namespace) -> int:
     from topowrestle.match.settings import Settings, SettingsError
-    from topowrestle.net.app import serve
+    from topowrestle.net.app import ListenError, serve
 
     if args.list_settings:
         for name, default, doc in Settings.describe():
@@ -34,7 +34,11 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"topowrestle serve: {exc}", file=sys.stderr)
         return 2
-    serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
+    try:
+        serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
+    except ListenError as exc:
+        print(f"topowrestle serve: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -127,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     serve = sub.add_parser("serve", help="run the game server (web client, HTTP API, websockets)")
     serve.add_argument("--host", default="127.0.0.1", help="interface to listen on (default: %(default)s)")
-    serve.add_argument("--port", type=int, default=8000, help="TCP port (default: %(default)s)")
+    serve.add_argument("--port", type=_bounded(int, 0, 65535), default=8000,
+                       help="TCP port, 0 for any free one (default: %(default)s)")
     serve.add_argument("--tick-hz", dest="tick_hz", type=float, help="simulation ticks per second (default: 60)")
     serve.add_argument("--snapshot-hz", dest="snapshot_hz", type=float,
                        help="snapshots per second to each client (default: 30)")

@@ -180,6 +180,10 @@ def listening_socket(host: str, port: int, settings: Settings) -> socket.socket:
     return sock
 
 
+class ListenError(OSError):
+    """The server could not open its listening socket (address in use, bad host, no permission)."""
+
+
 def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None = None,
           log_level: str = "info") -> None:
     """Run the server with uvicorn until interrupted; prints the address to open."""
@@ -190,7 +194,11 @@ def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None =
     # the event loop waits for it (and the reverse). It bounds the socket latency a running tick adds.
     sys.setswitchinterval(settings.gil_switch_interval_s)
     app = create_app(settings)
-    sock = listening_socket(host, port, settings)
+    try:
+        sock = listening_socket(host, port, settings)
+    except OSError as exc:
+        raise ListenError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from exc
+    port = sock.getsockname()[1]  # the real one when port 0 asked for any free port
     print(f"topowrestle {__version__}: open http://{host}:{port}  (Ctrl+C to stop; tick {settings.tick_hz:g} Hz, "
           f"snapshots {settings.snapshot_hz:g} Hz)", flush=True)
     uvicorn.Server(uvicorn_config(app, settings, host, port, log_level=log_level)).run(sockets=[sock])
