@@ -131,8 +131,8 @@ class Duel:
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.peak_progress = 0.0
         self.tick_count = 0
+        #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
-        self.support = SupportLimit()
         self._pair = PairState.of(bodies[0], bodies[1])
 
     def _new_wrestler(self, body: BodyState, solver: str) -> Wrestler:
@@ -255,10 +255,9 @@ class Duel:
         started = time.perf_counter()
         reports = []
         for side, wrestler in ((0, self.attacker), (1, self.defender)):
-            self.support.anchors = self.wrestlers[wrestler].foot_anchors
-            self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler),
-                                           [*self.limits, self.support], self.wrestlers[wrestler].solver,
-                                           self.dt, self.settings)
+            limits = [*self.limits, SupportLimit(self.wrestlers[wrestler].foot_anchors)]
+            self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler), limits,
+                                           self.wrestlers[wrestler].solver, self.dt, self.settings)
             if report.failed:
                 self.wrestlers[wrestler].failures += 1
             reports.append(report)

@@ -135,7 +135,7 @@ class SupportLimit(Limit):
     """Balance: the centre of mass stays over the feet's support, a rectangle in the wrestler's heading
     frame around its foot anchors, widened by ``margin`` metres (a static-balance stand-in).
 
-    Which wrestler's anchors apply is set per step (``anchors`` (n_feet, 2, 3) world metres).
+    ``anchors`` (n_feet, 2, 3) world metres: the solved wrestler's foot anchors.
     A COM found outside is brought back by at most ``recovery`` m per tick.
     """
 
