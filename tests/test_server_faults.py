@@ -25,26 +25,18 @@ def server():
         assert live.alive(), live.log()
 
 
-async def next_of(client: GameClient, predicate, timeout: float = 30.0) -> dict:
-    async with asyncio.timeout(timeout):
-        while True:
-            message = await client.recv()
-            if predicate(message):
-                return message
-
-
 async def test_a_seat_not_resumed_within_the_hold_is_forfeited(server):
     mid = server.create_match()["id"]
     stays = await GameClient.join(server.ws_url, mid, seat=0)
     goes = await GameClient.join(server.ws_url, mid, seat=1)
     await stays.send("ready")
     await goes.send("ready")
-    await next_of(stays, lambda m: m["type"] == "event" and m["kind"] == "round_started")
+    await stays.next_matching(lambda m: m["type"] == "event" and m["kind"] == "round_started")
     goes.ws.transport.abort()
-    away = await next_of(stays, lambda m: m["type"] == "event" and m["kind"] == "player_away")
+    away = await stays.next_matching(lambda m: m["type"] == "event" and m["kind"] == "player_away")
     assert away["seat"] == 1 and away["hold_s"] == HOLD_S
     dropped_at = time.monotonic()
-    over = await next_of(stays, lambda m: m["type"] == "event" and m["kind"] == "match_over")
+    over = await stays.next_matching(lambda m: m["type"] == "event" and m["kind"] == "match_over")
     assert time.monotonic() - dropped_at >= HOLD_S - 0.2
     assert (over["winner"], over["reason"]) == (0, "forfeit")
     with pytest.raises(ServerRefused) as refused:

@@ -45,14 +45,6 @@ async def until_closed(ws, timeout: float = 15.0) -> tuple[list[dict], int | Non
     return messages, ws.close_code
 
 
-async def next_of(client: GameClient, predicate, timeout: float = 30.0) -> dict:
-    async with asyncio.timeout(timeout):
-        while True:
-            message = await client.recv()
-            if predicate(message):
-                return message
-
-
 def deadline(seconds: float = MATCH_DEADLINE_S) -> float:
     return time.monotonic() + seconds
 
@@ -89,7 +81,7 @@ async def test_play_against_a_server_hosted_bot(server):
     me = await GameClient.join(server.ws_url, created["id"], seat=0)
     try:
         await me.send("ready")
-        started = await next_of(me, lambda m: m["type"] == "event" and m["kind"] == "match_started")
+        started = await me.next_matching(lambda m: m["type"] == "event" and m["kind"] == "match_started")
         assert started["tick"] > 0
         assert server.status(created["id"])["players"][1]["name"] == "idle bot"
         await me.send("leave")
@@ -154,13 +146,13 @@ async def test_a_player_dropped_mid_attack_resumes_and_the_match_continues_from_
     defender = await GameClient.join(server.ws_url, mid, seat=1)
     token = defender.token
     await defender.send("ready")
-    before = await next_of(defender, lambda m: m["type"] == "snapshot" and m["phase"] == "attack"
+    before = await defender.next_matching(lambda m: m["type"] == "snapshot" and m["phase"] == "attack"
                            and (m["progress"] or 0) >= 0.2, timeout=MATCH_DEADLINE_S)
     defender.ws.transport.abort()  # the network goes away: no close frame
 
     watcher = await GameClient.join(server.ws_url, mid, role="spectator")
-    paused = await next_of(watcher, lambda m: m["type"] == "snapshot" and m["paused"])
-    held = await next_of(watcher, lambda m: m["type"] == "snapshot" and m["tick"] > paused["tick"] + 30)
+    paused = await watcher.next_matching(lambda m: m["type"] == "snapshot" and m["paused"])
+    held = await watcher.next_matching(lambda m: m["type"] == "snapshot" and m["tick"] > paused["tick"] + 30)
     assert held["paused"] and held["clock"] == paused["clock"] and held["q"] == paused["q"]
     assert held["phase"] == "attack" and held["progress"] == paused["progress"]
     assert 0 < held["players"][1]["forfeit_in"] <= 30 and not held["players"][1]["connected"]
@@ -169,7 +161,7 @@ async def test_a_player_dropped_mid_attack_resumes_and_the_match_continues_from_
     await watcher.close()
     resumed = await GameClient.resume(server.ws_url, token)
     assert resumed.seat == 1 and resumed.welcome["token"] is None and resumed.welcome["state"]["phase"] == "attack"
-    after = await next_of(resumed, lambda m: m["type"] == "snapshot" and not m["paused"])
+    after = await resumed.next_matching(lambda m: m["type"] == "snapshot" and not m["paused"])
     assert after["phase"] in ("attack", "round_over", "over") and after["clock"] >= held["clock"]
     assert after["clock"] - held["clock"] < 0.5
     rest = await play(resumed, make_brain("idle", 1, resumed.welcome), BotReport(1, "idle"), deadline=deadline())
@@ -232,10 +224,10 @@ async def test_spectators_are_read_only_and_ping_is_answered(server):
     mid = server.create_match()["id"]
     watcher = await GameClient.join(server.ws_url, mid, role="spectator")
     await watcher.send("walk", forward=0.5, left=0.0, turn=0.0)
-    error = await next_of(watcher, lambda m: m["type"] == "error")
+    error = await watcher.next_matching(lambda m: m["type"] == "error")
     assert error["code"] == "read_only" and error["ref"] == "walk"
     await watcher.send("ping", id=7)
-    pong = await next_of(watcher, lambda m: m["type"] == "pong")
+    pong = await watcher.next_matching(lambda m: m["type"] == "pong")
     assert pong["id"] == 7 and pong["time"] > 0
     await watcher.close()
 
@@ -253,7 +245,7 @@ async def test_persistent_violations_close_with_1008_while_the_match_goes_on(ser
     assert code == 1008
     codes = [m["code"] for m in messages if m["type"] == "error"]
     assert codes.count("bad_field") >= 15 and codes[-1] == "abuse"
-    snap = await next_of(good, lambda m: m["type"] == "snapshot" and not m["players"][1]["connected"])
+    snap = await good.next_matching(lambda m: m["type"] == "snapshot" and not m["players"][1]["connected"])
     assert snap["players"][1]["taken"]  # the offender's seat is held like any dropped seat
     assert not [m for m in [await good.recv() for _ in range(5)] if m["type"] == "error"]
     await good.close()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import msgpack
@@ -92,6 +93,15 @@ class GameClient:
         message = msgpack.unpackb(data, raw=False)
         message["_received"] = time.monotonic()
         return message
+
+    async def next_matching(self, predicate: Callable[[dict], bool], timeout: float = 30.0) -> dict:
+        """The next server message for which ``predicate`` is true (others are skipped); TimeoutError
+        after ``timeout`` seconds."""
+        async with asyncio.timeout(timeout):
+            while True:
+                message = await self.recv()
+                if predicate(message):
+                    return message
 
     def poses(self, snapshot: dict) -> Poses:
         return poses(snapshot, self.n_segments, self.dof)
