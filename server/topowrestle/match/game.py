@@ -398,19 +398,20 @@ class MatchLogic:
     def _ready(self, state: MatchState, seat: int, out: TickOutput) -> None:
         if state.phase is not Phase.WAITING:
             raise IntentError(ErrorCode.WRONG_PHASE, "ready is for the waiting phase (use rematch after a match)")
-        if not state.seats[seat].ready:
-            state.seats[seat].ready = True
-            out.event(state, "ready", seat=seat)
-        if all(s.taken and s.connected and s.ready for s in state.seats):
-            self._start_match(state, out)
+        self._agree(state, seat, "ready", "ready", out)
 
     def _rematch(self, state: MatchState, seat: int, out: TickOutput) -> None:
         if state.phase is not Phase.OVER:
             raise IntentError(ErrorCode.WRONG_PHASE, "rematch is possible once the match is over")
-        if not state.seats[seat].rematch:
-            state.seats[seat].rematch = True
-            out.event(state, "rematch_requested", seat=seat)
-        if all(s.taken and s.connected and s.rematch for s in state.seats):
+        self._agree(state, seat, "rematch", "rematch_requested", out)
+
+    def _agree(self, state: MatchState, seat: int, flag: str, event: str, out: TickOutput) -> None:
+        """Set the seat's ``flag`` (announcing ``event`` once); start the match when both present
+        players have set it."""
+        if not getattr(state.seats[seat], flag):
+            setattr(state.seats[seat], flag, True)
+            out.event(state, event, seat=seat)
+        if all(s.taken and s.connected and getattr(s, flag) for s in state.seats):
             self._start_match(state, out)
 
     # ------------------------------------------------------------------ phases
