@@ -50,6 +50,13 @@ from topowrestle.topology import TopologyCoordinates, topology_coordinates
 ENGAGED_PROGRESS = 0.3
 ESCAPE_PROGRESS = 0.12
 
+
+def attack_escaped(peak: float, progress: float, engaged: float = ENGAGED_PROGRESS,
+                   escape: float = ESCAPE_PROGRESS) -> bool:
+    """The escape rule (one place for the Duel and the match): an attack whose progress once reached
+    ``engaged`` and is now below ``escape``."""
+    return peak >= engaged and progress < escape
+
 #: How fast commanded topology coordinates may move toward a move's goal (per second).
 #: The paper steps the target to (w + Δw, c + Δc, d + Δd) each tick, never jumping (§4.2).
 WRITHE_RATE = 0.35
@@ -265,7 +272,7 @@ class Duel:
         progress, events = self.progress(), []
         if progress is not None:
             self.peak_progress = max(self.peak_progress, progress)
-            if self.peak_progress >= ENGAGED_PROGRESS and progress < ESCAPE_PROGRESS:
+            if attack_escaped(self.peak_progress, progress):
                 events.append("escaped")
                 self.move = None
                 self.set_ik_mode(False)

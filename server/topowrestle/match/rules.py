@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import StrEnum
 
+from topowrestle.control.duel import attack_escaped
 from topowrestle.match.settings import Settings
 
 
@@ -55,7 +56,7 @@ class AttackClock:
             self.peak, self.rose_at = progress, now
         else:
             self.peak = max(self.peak, progress)
-        if duel_escaped or (self.peak >= settings.engaged_progress and progress <= settings.escape_progress):
+        if duel_escaped or attack_escaped(self.peak, progress, settings.engaged_progress, settings.escape_progress):
             return Verdict.ESCAPE_UNTANGLED
         if self.lock_since is None and progress < settings.lock_progress and \
                 now - self.rose_at >= settings.attack_stall_s:

@@ -11,6 +11,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 
+from topowrestle.control.duel import ENGAGED_PROGRESS, ESCAPE_PROGRESS
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS
 
 
@@ -104,8 +105,9 @@ class Settings:
     lock_release_progress: float = _setting(0.85, "progress below which a hold being timed is released "
                                                   "(hysteresis below lock_progress)", 0.0, 1.0)
     lock_hold_s: float = _setting(3.0, "how long the designed state must be held to score a lock", 0.0, 3600.0)
-    engaged_progress: float = _setting(0.3, "progress from which an attack counts as under way", 0.0, 1.0)
-    escape_progress: float = _setting(0.12, "an attack under way that falls back below this is escaped", 0.0, 1.0)
+    engaged_progress: float = _setting(ENGAGED_PROGRESS, "progress from which an attack counts as under way", 0.0, 1.0)
+    escape_progress: float = _setting(ESCAPE_PROGRESS, "an attack under way that falls back below this is escaped",
+                                      0.0, 1.0)
     attack_stall_s: float = _setting(5.0, "an attack whose progress has not risen for this long (short of the "
                                           "designed state) is escaped: the defender holds it off", 0.5, 600.0)
     escape_cooldown_s: float = _setting(1.0, "after an escape no new attack may start for this long", 0.0, 60.0)
