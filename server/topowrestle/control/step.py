@@ -116,9 +116,10 @@ def take_step(skeleton: Skeleton, pair: PairState, side: int, tasks: Sequence[Ta
         x = np.clip(result.x, problem.lb, problem.ub)
         me = ctx.me
         alpha, error = 1.0, np.inf
+        change = ctx.dT_dq @ x  # the linear prediction of ΔT for the full step; halvings scale it
         for halvings in range(settings.max_halvings + 1):
             candidate = pair.with_body(side, BodyState.of(skeleton, me.q + alpha * x))
-            predicted = ctx.T + alpha * (ctx.dT_dq @ x)
+            predicted = ctx.T + alpha * change
             error = float(np.max(np.abs(candidate.T - predicted)))
             jump = float(np.max(np.abs(candidate.T - ctx.T)))
             if error <= settings.prediction_tolerance and jump <= settings.jump_limit:
