@@ -139,14 +139,12 @@ class SupportLimit(Limit):
     A COM found outside is brought back by at most ``recovery`` m per tick.
     """
 
-    anchors: np.ndarray | None = None
+    anchors: np.ndarray
     margin: float = 0.08
     recovery: float = 0.01
     name = "support"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
-        if self.anchors is None:
-            return None
         heading = ctx.me.q[3]
         c, s = np.cos(heading), np.sin(heading)
         axes = np.array([[c, s], [-s, c]])  # rows: the heading frame's forward and left, in world xy
