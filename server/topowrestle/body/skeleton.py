@@ -47,6 +47,8 @@ class Frame:
 
 
 # Levi-Civita tensor as a (3, 9) matrix: (w @ _LEVI_CIVITA).reshape(3, 3) is the skew matrix [w]×.
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
 _LEVI_CIVITA = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
     _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = -1.0, 1.0  # [w]×[j, k] = −ε_ijk w_i summed
@@ -209,6 +211,13 @@ class Skeleton:
         self._jumps = jumps
         self._rot_parent = self._parents[self._rot_frame]
         # Segment endpoints in their frame, homogeneous and transposed for T @ p: (n, 4, 2).
+        # Every frame's local transform but its rotation (and the root's translation): the offset from
+        # its parent and the homogeneous row; the last entry is the world, an identity.
+        template = np.zeros((len(frames) + 1, 4, 4))
+        template[:-1, :3, 3] = self._offsets
+        template[:, 3, 3] = 1.0
+        template[-1, :3, :3] = np.eye(3)
+        self._transform_template = template
         self._local_h = np.concatenate([self._local, np.ones((self.n_segments, 2, 1))], axis=2).transpose(0, 2, 1)
         self._moves_rows = np.repeat(self._moves[:, None, None, :], 2, axis=1)  # (n, 2, 1, dof)
 
@@ -246,22 +255,20 @@ class Skeleton:
         angles = Q[:, 3:, None, None]
         local = np.empty((B, self.dof - 2, 3, 3))
         local[:, :-1] = np.sin(angles) * self._K + (1.0 - np.cos(angles)) * self._K2
-        local[:, :-1] += np.eye(3)
-        local[:, -1] = np.eye(3)
+        local[:, :-1] += _EYE3
+        local[:, -1] = _EYE3
         S = local[:, self._slots]  # (B, n_frames, 3 slots, 3, 3)
         # cumulative[:, :, s]: rotation by a joint's first s DOFs; slot s turns about cumulative_s @ a_s.
         cumulative = np.empty((B, n_frames, 4, 3, 3))
-        cumulative[:, :, 0] = np.eye(3)
+        cumulative[:, :, 0] = _EYE3
         cumulative[:, :, 1] = S[:, :, 0]
         np.matmul(cumulative[:, :, 1], S[:, :, 1], out=cumulative[:, :, 2])
         np.matmul(cumulative[:, :, 2], S[:, :, 2], out=cumulative[:, :, 3])
 
-        T = np.zeros((B, n_frames + 1, 4, 4))  # local transforms (offset, joint rotation), then world
+        # Local transforms (offset, joint rotation) of every frame, then the world (an identity).
+        T = np.repeat(self._transform_template[None], B, axis=0)
         T[:, :-1, :3, :3] = cumulative[:, :, 3]
-        T[:, :-1, :3, 3] = self._offsets
-        T[:, :, 3, 3] = 1.0
         T[:, 0, :3, 3] = Q[:, :3]
-        T[:, -1, :3, :3] = np.eye(3)  # the world, parent of the root
         for ancestor in self._jumps:  # pointer jumping: T_k ← T_ancestor(k) · T_k, all frames at once
             T = T[:, ancestor] @ T
 
@@ -270,7 +277,7 @@ class Skeleton:
         before = T[:, self._rot_parent, :3, :3] @ cumulative[:, self._rot_frame, self._rot_slot]
         axes = np.empty((B, self.dof, 3))
         axis_origins = np.empty((B, self.dof, 3))
-        axes[:, :3], axis_origins[:, :3] = np.eye(3), 0.0
+        axes[:, :3], axis_origins[:, :3] = _EYE3, 0.0
         axes[:, 3:] = (before @ self._rot_axes[:, :, None])[..., 0]
         axis_origins[:, 3:] = T[:, self._rot_frame, :3][..., 3]
 

@@ -77,14 +77,14 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
     mass = float(m.sum())
     if mass <= MASS_EPS:
         return TopologyCoordinates(writhe, (0.0, 0.0), 0.0)
-    v = (np.arange(n1) + 0.5) / n1
-    u = (np.arange(n2) + 0.5) / n2
+    v, u = _cell_centres(n1), _cell_centres(n2)
     rows = m.sum(axis=1)
     cols = m.sum(axis=0)
     v_bar = float(rows @ v) / mass
     u_bar = float(cols @ u) / mass
     dv = v - v_bar
     du = u - u_bar
+    # central moments (raw moments minus the mean² would cancel: a single cell must give exactly 0)
     mu_uu = float(cols @ (du * du)) / mass
     mu_vv = float(rows @ (dv * dv)) / mass
     mu_uv = float(dv @ m @ du) / mass
@@ -95,6 +95,19 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
         theta = 0.5 * math.atan2(2.0 * mu_uv, mu_uu - mu_vv)
         density = abs(theta) - math.pi / 4  # fold θ < 0 onto −θ (spec §2)
     return TopologyCoordinates(writhe, (v_bar - 0.5, u_bar - 0.5), density)
+
+
+def _cell_centres(n: int) -> np.ndarray:
+    """(i + ½)/n for i < n: the unit-square coordinates of n cells (cached, read-only)."""
+    centres = _CELL_CENTRES.get(n)
+    if centres is None:
+        centres = (np.arange(n) + 0.5) / n
+        centres.setflags(write=False)
+        _CELL_CENTRES[n] = centres
+    return centres
+
+
+_CELL_CENTRES: dict[int, np.ndarray] = {}
 
 
 def _check_size(n: object, name: str) -> int:
@@ -162,30 +175,61 @@ def desired_writhe_matrix(n1: int, n2: int, writhe: float, center: ArrayLike, de
     c2 = _check_real(c2_in, "center[1]")
     d = _check_real(density, "density")
 
-    k = POINTS_PER_ROW * n1
-    v = (np.arange(k) + 0.5) / k
+    return _desired(n1, n2, w, c1, c2, d)
+
+
+class _SplatTables:
+    """Constants of T_d for one shape (n1, n2), built once: rows are (u, v) throughout."""
+
+    def __init__(self, n1: int, n2: int) -> None:
+        k = POINTS_PER_ROW * n1
+        self.offsets = (np.arange(k) + 0.5) / k - 0.5  # v_k − ½ of I's point masses (spec §3)
+        self.scale = np.array([[n2], [n1]], float)
+        self.last = np.array([[n2 - 1.0], [n1 - 1.0]])
+        # The lower neighbour is kept one short of the last cell so the upper one exists (for n = 1
+        # both fractions are 0 and the upper neighbour, a padding cell, gets zero weight).
+        self.lower_max = np.array([[max(n2 - 2, 0)], [max(n1 - 2, 0)]])
+        self.width = n2 + 1  # padded grid (n1 + 1, n2 + 1), cropped afterwards
+        self.corners = np.array([[0], [1], [self.width], [self.width + 1]])
+        self.size = (n1 + 1) * self.width
+
+
+_SPLAT_TABLES: dict[tuple[int, int], _SplatTables] = {}
+
+
+def _desired(n1: int, n2: int, w: float, c1: float, c2: float, d: float) -> np.ndarray:
+    """:func:`desired_writhe_matrix` without argument checks, for callers whose values are known
+    valid (the control tasks, every tick: written for few numpy calls, each of which costs µs)."""
+    tables = _SPLAT_TABLES.get((n1, n2))
+    if tables is None:
+        tables = _SPLAT_TABLES[(n1, n2)] = _SplatTables(n1, n2)
     alpha = d - math.pi / 4
-    ca, sa = math.cos(alpha), math.sin(alpha)
-    # The points start at u = ½, so the rotation about (½, ½) reduces to these two lines.
-    u_pt = 0.5 - (v - 0.5) * sa + c2
-    v_pt = 0.5 + (v - 0.5) * ca + c1
-    keep = (u_pt >= 0.0) & (u_pt <= 1.0) & (v_pt >= 0.0) & (v_pt <= 1.0)
-    if not keep.any():
+    # The points start at u = ½, so the rotation about (½, ½) reduces to an outer product.
+    pts = np.empty((2, len(tables.offsets)))
+    np.multiply(tables.offsets, -math.sin(alpha), out=pts[0])
+    pts[0] += 0.5 + c2
+    np.multiply(tables.offsets, math.cos(alpha), out=pts[1])
+    pts[1] += 0.5 + c1
+    inside = np.abs(pts - 0.5) <= 0.5  # in the closed unit square
+    keep = inside[0] & inside[1]
+    f = pts[:, keep]
+    if f.shape[1] == 0:
         return np.zeros((n1, n2))
-    fu = np.clip(u_pt[keep] * n2 - 0.5, 0.0, n2 - 1.0)
-    fv = np.clip(v_pt[keep] * n1 - 0.5, 0.0, n1 - 1.0)
-    # Lower neighbour, kept one short of the last cell so the upper one exists; for n = 1 both
-    # fractions are 0 and the upper neighbour (a padding cell) gets zero weight.
-    j0 = np.minimum(fu.astype(np.intp), max(n2 - 2, 0))
-    i0 = np.minimum(fv.astype(np.intp), max(n1 - 2, 0))
-    tu = fu - j0
-    tv = fv - i0
-    width = n2 + 1  # padded grid (n1 + 1, n2 + 1), cropped afterwards
-    cell = i0 * width + j0
-    index = np.concatenate([cell, cell + 1, cell + width, cell + width + 1])
-    weight = np.concatenate([(1 - tv) * (1 - tu), (1 - tv) * tu, tv * (1 - tu), tv * tu])
-    grid = np.bincount(index, weight, minlength=(n1 + 1) * width).reshape(n1 + 1, width)[:n1, :n2]
-    total = float(grid.sum())
+    f *= tables.scale  # fractional cell indices, clamped to the border cells
+    f -= 0.5
+    np.maximum(f, 0.0, out=f)
+    np.minimum(f, tables.last, out=f)
+    low = np.minimum(f.astype(np.intp), tables.lower_max)
+    both = np.empty((2, *f.shape))  # (lower, upper) neighbour weights along u and v
+    np.subtract(f, low, out=both[1])
+    np.subtract(1.0, both[1], out=both[0])
+    weight = both[:, None, 1] * both[None, :, 0]  # rows: corners 0, 1, width, width + 1
+    index = low[1] * tables.width
+    index += low[0]
+    grid = np.bincount((index + tables.corners).ravel(), weight.ravel(), minlength=tables.size)
+    grid = grid.reshape(n1 + 1, tables.width)[:n1, :n2]
+    total = grid.sum()
     if total <= 0.0:
         return np.zeros((n1, n2))
-    return grid * (w / total)
+    grid *= w / total
+    return grid
