@@ -153,6 +153,9 @@ class Skeleton:
         for f in trunk_frames:
             self.trunk_dofs[list(frames[f].dofs)] = True
         self.posture_dofs = np.r_[4, 5, 6:self.dof]
+        #: Rows of the identity selecting ``posture_dofs`` (read-only): x[posture_dofs] = selector @ x.
+        self.posture_selector = np.eye(self.dof)[self.posture_dofs]
+        self.posture_selector.setflags(write=False)
         self.chains = {name: np.array([self.segment_index[s] for s in names]) for name, names in spec["chains"].items()}
         self.end_effectors = {name: self.segment_index[s] for name, s in spec["end_effectors"].items()}
         self._chain_pair_cache: dict[tuple[str, str], tuple[np.ndarray, tuple[int, int]]] = {}

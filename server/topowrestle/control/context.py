@@ -14,7 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from topowrestle.body import Pose, Skeleton
-from topowrestle.control.geometry import segment_distances
+from topowrestle.control.geometry import segment_distance_rows
 from topowrestle.topology import writhe_matrix_and_gradient
 
 
@@ -147,7 +147,7 @@ class StepContext:
         gap = (att[:, None, 0] + att[:, None, 1] - dfn[None, :, 0] - dfn[None, :, 1]) * 0.5  # midpoints
         sphere_gap = np.sqrt(np.einsum("ijc,ijc->ij", gap, gap)) - reach[:, None] - reach[None, :]
         i, j = np.nonzero(sphere_gap < NEAR_CLEARANCE)
-        dist = segment_distances(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1])
+        dist = segment_distance_rows(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1])
         clearance = dist.distance - radii[i] - radii[j]
         keep = clearance < NEAR_CLEARANCE
         return NearPairs(i[keep], j[keep], clearance[keep], dist.gradient[keep])

@@ -211,9 +211,9 @@ class Duel:
         """How far the current attack is: mean of clip(measured writhe / goal writhe, 0, 1), or None."""
         if self.move is None:
             return None
-        ratios = [tangle_block(self.skeleton, self._pair.T, t).sum() / t.writhe for t in self.move.tangles
-                  if abs(t.writhe) > 1e-9]
-        return float(np.mean(np.clip(ratios, 0.0, 1.0))) if ratios else 1.0
+        ratios = [min(max(float(tangle_block(self.skeleton, self._pair.T, t).sum()) / t.writhe, 0.0), 1.0)
+                  for t in self.move.tangles if abs(t.writhe) > 1e-9]
+        return sum(ratios) / len(ratios) if ratios else 1.0
 
     # ------------------------------------------------------------------ intents
     def set_drag(self, wrestler: int, drag_id: int, segment: int, fraction: float, target: np.ndarray) -> None:
@@ -246,7 +246,7 @@ class Duel:
             # Feet glide with the root while walking: the anchors follow the commanded displacement.
             w.foot_anchors[..., :2] += velocity * self.dt
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
-        tasks.append(BalanceTask(w.foot_anchors[..., :2].mean(axis=(0, 1))))
+        tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
         for drag in w.drags.values():
             tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
         if wrestler == self.attacker and self.move is not None:

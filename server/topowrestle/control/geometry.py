@@ -48,7 +48,14 @@ def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
     """
     a, b, c, d = np.broadcast_arrays(*(np.asarray(v, float) for v in (a, b, c, d)))
     shape = a.shape[:-1]
-    a, b, c, d = (v.reshape(-1, 3) for v in (a, b, c, d))
+    result = segment_distance_rows(*(v.reshape(-1, 3) for v in (a, b, c, d)))
+    return SegmentDistances(result.distance.reshape(shape), result.s.reshape(shape), result.t.reshape(shape),
+                            result.normal.reshape(*shape, 3), result.gradient.reshape(*shape, 4, 3))
+
+
+def segment_distance_rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> SegmentDistances:
+    """:func:`segment_distances` for float arrays already shaped (k, 3) — no broadcasting (the
+    per-step capsule check calls this: each numpy call it saves is microseconds)."""
     # u = b − a, v = d − c, r = a − c as rows of one (k, 3, 3) array, so all their dot products come
     # from a single batched matmul (the cost here is the number of numpy calls, not arithmetic).
     uvr = np.empty((len(a), 3, 3))
@@ -75,6 +82,4 @@ def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
     normal = gap / np.maximum(distance, 1e-12)[:, None]
     weights = np.empty((len(a), 4, 1))
     weights[:, 0, 0], weights[:, 1, 0], weights[:, 2, 0], weights[:, 3, 0] = 1.0 - s, s, t - 1.0, -t
-    gradient = weights * normal[:, None, :]
-    return SegmentDistances(distance.reshape(shape), s.reshape(shape), t.reshape(shape),
-                            normal.reshape(*shape, 3), gradient.reshape(*shape, 4, 3))
+    return SegmentDistances(distance, s, t, normal, weights * normal[:, None, :])

@@ -59,13 +59,16 @@ def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limi
     # All task rows stacked, so the cost is two products whatever the number of tasks:
     # P = 2 W_q + 2 AᵀWA, q = −2 AᵀW b.
     task_rows = [r for r in (task.rows(ctx) for task in tasks) if r is not None]
-    P = np.eye(dof) * (2.0 * regularisation)
-    q = np.zeros(dof)
     if task_rows:
         A = np.concatenate([r.A for r in task_rows])
         WA = np.concatenate([r.weight for r in task_rows])[:, None] * A
-        P += 2.0 * (A.T @ WA)
-        q -= 2.0 * (WA.T @ np.concatenate([r.b for r in task_rows]))
+        P = A.T @ WA
+        P *= 2.0
+        q = WA.T @ np.concatenate([r.b for r in task_rows])
+        q *= -2.0
+    else:
+        P, q = np.zeros((dof, dof)), np.zeros(dof)
+    P.flat[:: dof + 1] += 2.0 * regularisation  # W_q on the diagonal
     lb, ub = np.full(dof, -np.inf), np.full(dof, np.inf)
     step = next((lim.vector(dof) for lim in limits if isinstance(lim, StepBound)), np.full(dof, 0.1))
     blocks, groups, start = [], {}, 0
@@ -113,15 +116,16 @@ def take_step(skeleton: Skeleton, pair: PairState, side: int, tasks: Sequence[Ta
         if not result.ok:
             return pair, StepReport("kept", solver_status, 0, rows, 0.0, solve_seconds,
                                     time.perf_counter() - started)
-        x = np.clip(result.x, problem.lb, problem.ub)
+        x = np.minimum(np.maximum(result.x, problem.lb), problem.ub)  # np.clip's wrapper costs more
         me = ctx.me
         alpha, error = 1.0, np.inf
         change = ctx.dT_dq @ x  # the linear prediction of ΔT for the full step; halvings scale it
         for halvings in range(settings.max_halvings + 1):
             candidate = pair.with_body(side, BodyState.of(skeleton, me.q + alpha * x))
-            predicted = ctx.T + alpha * change
-            error = float(np.max(np.abs(candidate.T - predicted)))
-            jump = float(np.max(np.abs(candidate.T - ctx.T)))
+            moved = candidate.T - ctx.T  # the actual ΔT against its prediction alpha·change
+            jump = float(np.abs(moved).max())
+            moved -= alpha * change
+            error = float(np.abs(moved).max())
             if error <= settings.prediction_tolerance and jump <= settings.jump_limit:
                 status = "ok" if halvings == 0 else "reduced"
                 return candidate, StepReport(status, solver_status, halvings, rows, error, solve_seconds,

@@ -140,7 +140,7 @@ class PostureTask(Task):
 
     def rows(self, ctx: StepContext) -> TaskRows:
         dofs = ctx.skeleton.posture_dofs
-        A = np.eye(ctx.dof)[dofs]
+        A = ctx.skeleton.posture_selector
         b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
         weight = np.where(ctx.skeleton.trunk_dofs[dofs], self.trunk_weight, self.weight)
         return TaskRows(A, b, weight)
