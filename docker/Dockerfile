@@ -34,6 +34,8 @@ COPY server ./server
 COPY shared ./shared
 COPY client_web/placeholder.html ./client_web/placeholder.html
 COPY --from=client /client_web/dist ./client_web/dist
+# The posture editor's user move library (Settings.user_dir = REPO_ROOT/var), writable by the server.
+RUN mkdir -p /app/var && chown topowrestle /app/var
 USER topowrestle
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \

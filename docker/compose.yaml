@@ -20,6 +20,8 @@ services:
     command: ["topowrestle", "serve", "--host", "0.0.0.0", "--port", "8000"]
     ports:
       - "8000:8000"
+    volumes:
+      - user-moves:/app/var  # the posture editor's saved holds and their FSM outlive the container
     healthcheck:
       test: ["CMD", "python", "-c",
              "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]
@@ -48,3 +50,6 @@ services:
       server:
         condition: service_healthy
     restart: on-failure
+
+volumes:
+  user-moves:

@@ -16,6 +16,16 @@ def test_creating_more_matches_than_max_matches_answers_503():
         assert client.post("/api/matches", json={"bot_seat": 3}).status_code == 422
 
 
+def test_a_bot_move_must_come_with_a_bot_and_be_in_the_catalogue():
+    with TestClient(create_app(Settings(max_bots=0))) as client:
+        for body in ({"bot_move": "rear_choke"}, {"bot": "attacker", "bot_move": "no_such_move"},
+                     {"bot": "attacker", "bot_move": "../rear_choke"}):
+            refused = client.post("/api/matches", json=body)
+            assert refused.status_code == 422 and refused.json()["detail"]["code"] == "unknown_move", body
+        assert client.post("/api/matches", json={"bot": "attacker", "bot_move": 7}).status_code == 422
+        assert client.get("/api/matches").json()["matches"] == [], "a refused request creates no match"
+
+
 def test_connections_beyond_max_connections_are_closed_with_1013():
     with (TestClient(create_app(Settings(max_connections=1))) as client, client.websocket_connect("/ws"),
           client.websocket_connect("/ws") as second):

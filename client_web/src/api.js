@@ -1,9 +1,10 @@
-// The lobby's HTTP API (shared/protocol.md, "HTTP API"): create a match, list open ones.
+// The server's HTTP API (shared/protocol.md §1 and §10): the lobby's matches, the posture editor's
+// move library and FSM rebuilds.
 
 export class ApiError extends Error {
-  constructor(status, code, message) {
+  constructor(status, code, message, detail = {}) {
     super(message);
-    Object.assign(this, { status, code });
+    Object.assign(this, { status, code, detail });
   }
 }
 
@@ -17,18 +18,44 @@ async function request(path, init) {
   const body = await response.json().catch(() => ({}));
   if (!response.ok) {
     const detail = body.detail ?? {};
-    throw new ApiError(response.status, detail.code ?? 'http_error', detail.message ?? `The server answered ${response.status}.`);
+    throw new ApiError(response.status, detail.code ?? 'http_error', detail.message ?? `The server answered ${response.status}.`, detail);
   }
   return body;
 }
 
-/** Creates a match; `bot` (a bot kind) puts a server-hosted bot in `botSeat`. → {id, links, ...} */
-export function createMatch({ bot = null, botSeat = 1 } = {}) {
-  const body = bot ? { bot, bot_seat: botSeat } : {};
+/** Creates a match; `bot` (a bot kind) puts a server-hosted bot in `botSeat`, aiming for `botMove` if
+ *  given (a move name). → {id, links, ...} */
+export function createMatch({ bot = null, botSeat = 1, botMove = null } = {}) {
+  const body = bot ? { bot, bot_seat: botSeat, ...(botMove ? { bot_move: botMove } : {}) } : {};
   return request('/api/matches', { method: 'POST', body: JSON.stringify(body) });
 }
 
 /** Matches with a free seat. → [{id, phase, players, spectators, ...}] */
 export async function openMatches() {
   return (await request('/api/matches')).matches;
+}
+
+/** The skeleton (segments, radii, colours, chains). */
+export function getSkeleton() {
+  return request('/api/skeleton');
+}
+
+/** The editor's chains, slider ranges, move names and latest rebuild job. */
+export function getEditorInfo() {
+  return request('/api/editor');
+}
+
+/** Saves a user move: `{move, replace}` → `{move, offered, rebuild_needed}`; ApiError with the reason. */
+export function saveMove(body) {
+  return request('/api/editor/moves', { method: 'POST', body: JSON.stringify(body) });
+}
+
+/** Starts the FSM rebuild → `{job}`; ApiError `rebuild_running` (with `detail.job`) while one runs. */
+export function startRebuild() {
+  return request('/api/editor/rebuild', { method: 'POST', body: '{}' });
+}
+
+/** One rebuild job's state → `{job}`. */
+export function rebuildJob(id) {
+  return request(`/api/editor/rebuild/${encodeURIComponent(id)}`);
 }

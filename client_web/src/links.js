@@ -3,13 +3,16 @@
 
 const MATCH_ID = /^[A-Za-z0-9_-]{1,32}$/; // as the server validates it (net/protocol.py)
 
+/** The posture editor's page. */
+export const EDITOR_LINK = '/?editor=1';
+
 /**
- * What a URL asks for: `{kind: 'lobby'}`, `{kind: 'match', matchId, seat, spectate}`, or
- * `{kind: 'bad', reason}` for a link that cannot be right, so the lobby can say so at once.
+ * What a URL asks for: `{kind: 'lobby'}`, `{kind: 'editor'}` ("/?editor=1"), `{kind: 'match', matchId,
+ * seat, spectate}`, or `{kind: 'bad', reason}` for a link that cannot be right, so the lobby can say so.
  */
 export function parseLink(search) {
   const params = new URLSearchParams(search);
-  if (!params.has('match')) return { kind: 'lobby' };
+  if (!params.has('match')) return params.get('editor') === '1' ? { kind: 'editor' } : { kind: 'lobby' };
   const matchId = params.get('match');
   if (!MATCH_ID.test(matchId)) return { kind: 'bad', reason: 'This match link is broken: the match id is not valid.' };
   const seatText = params.get('seat');

@@ -3,7 +3,7 @@
 
 import { createMatch, openMatches } from './api.js';
 import { openHelp } from './help.js';
-import { absoluteLink } from './links.js';
+import { absoluteLink, EDITOR_LINK } from './links.js';
 
 const $ = (id) => document.getElementById(id);
 const REFRESH_MS = 4000;
@@ -23,6 +23,7 @@ export class Lobby {
     $('play-bot').onclick = () => this.create({ bot: BOT_KIND }, (match) => this.enter(match.links.seat0));
     $('create-match').onclick = () => this.create({}, (match) => this.share(match));
     $('open-help').onclick = openHelp;
+    $('open-editor').onclick = () => this.enter(EDITOR_LINK);
     $('refresh-matches').onclick = () => this.refresh();
     $('copy-link').onclick = () => this.copy();
     const name = $('player-name');

@@ -115,6 +115,7 @@ export class Stage {
     this.controls.target.copy(mid);
     this.camera.position.copy(mid).addScaledVector(dir, -3.4).addScaledVector(sideways, -2.9).setZ(2.4);
     this.controls.update();
+    this.needsRender = true;
   }
 
   /** Client-space (CSS pixel) position of world point `p` ({x, y, z}) as the camera sees it now. */
@@ -130,15 +131,23 @@ export class Stage {
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.needsRender = true; // a resized canvas is blank until drawn again
   }
 
-  /** Runs `onFrame(nowMs)` then draws, once per display frame. */
-  start(onFrame) {
+  /**
+   * Runs `onFrame(nowMs)` then draws, once per display frame. `onDemand`: draw only when `onFrame`
+   * returns true (something changed) or the camera moves — a still scene costs no GPU time (the
+   * posture editor sits still while its draft is settled or the FSM rebuilds).
+   */
+  start(onFrame, { onDemand = false } = {}) {
     this.renderer.setAnimationLoop((now) => {
-      this.adaptResolution(now);
-      onFrame(now);
-      this.controls.update();
-      this.renderer.render(this.scene, this.camera);
+      if (!onDemand) this.adaptResolution(now);
+      const changed = onFrame(now);
+      const moved = this.controls.update();
+      if (!onDemand || changed || moved || this.needsRender) {
+        this.needsRender = false;
+        this.renderer.render(this.scene, this.camera);
+      }
     });
   }
 

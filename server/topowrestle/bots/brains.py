@@ -6,7 +6,9 @@ with protocol messages ``(type, fields)``. Kinds:
 * ``idle`` — says ready, then stands still (the attacker's sparring dummy);
 * ``attacker`` — walks to the start placement of a move from the catalogue (its ``relation`` and
   ``distance`` to the opponent), picks a move as soon as the server offers one, and lets the
-  attacker QP do the rest; after an escape it tries the next move;
+  attacker QP do the rest; after an escape it tries the next move. With ``prefer`` (a move name,
+  ``topowrestle bot --move NAME``) it aims for that move only and picks nothing else, e.g. to try out
+  a hold made in the posture editor;
 * ``escaper`` — when attacked, escapes the way the paper recommends (§4.4: the efficient escape
   reduces the writhe with little motion): it drops to its knees, ducking the head forward and down
   out of the attacker's arms, with two drags (pelvis and head);
@@ -95,6 +97,7 @@ class Brain:
     attack: bool = True
     escape: bool = False
     react_progress: float = 0.35  # the escaper starts kneeling once the attack is this far
+    prefer: str | None = None  # aim for this move only (when the catalogue has it)
     _sent_walk: tuple[float, float, float] = (0.0, 0.0, 0.0)
     _ready_sent: bool = False
     _picked_at: float = -1e9
@@ -105,8 +108,10 @@ class Brain:
 
     @property
     def catalogue(self) -> list[dict]:
-        """Moves this bot aims for: those launchable as attacks (counters only come up mid-attack)."""
-        return [m for m in self.welcome["moves"] if not m.get("counter")] or self.welcome["moves"]
+        """Moves this bot aims for: ``prefer`` alone if the catalogue has it, else those launchable as
+        attacks (counters only come up mid-attack)."""
+        preferred = [m for m in self.welcome["moves"] if m["name"] == self.prefer]
+        return preferred or [m for m in self.welcome["moves"] if not m.get("counter")] or self.welcome["moves"]
 
     def on_event(self, event: dict) -> list[Message]:
         if event["kind"] == "escape" and event.get("seat") != self.seat:
@@ -139,7 +144,8 @@ class Brain:
             if now - self._picked_at >= PICK_RETRY_S:
                 wanted = self.catalogue[self._target % len(self.catalogue)]["name"]
                 self._picked_at = now
-                out.append(("pick", {"move": wanted if wanted in moves else moves[0]}))
+                if wanted in moves or self.prefer is None:
+                    out.append(("pick", {"move": wanted if wanted in moves else moves[0]}))
             return self._walk(out, (0.0, 0.0, 0.0))
         move = self.catalogue[self._target % len(self.catalogue)]
         me, opponent = poses.root(self.seat), poses.root(1 - self.seat)
@@ -198,9 +204,9 @@ KINDS = {"idle": (False, False), "attacker": (True, False), "escaper": (False, T
 BOT_KINDS = tuple(KINDS)
 
 
-def make_brain(kind: str, seat: int, welcome: dict, react_progress: float = 0.35) -> Brain:
-    """The brain of a bot ``kind``: idle | attacker | escaper | sparring."""
+def make_brain(kind: str, seat: int, welcome: dict, react_progress: float = 0.35, prefer: str | None = None) -> Brain:
+    """The brain of a bot ``kind``: idle | attacker | escaper | sparring; ``prefer``: a move to aim for."""
     if kind not in KINDS:
         raise ValueError(f"unknown bot kind {kind!r}; known: {', '.join(KINDS)}")
     attack, escape = KINDS[kind]
-    return Brain(seat, welcome, attack=attack, escape=escape, react_progress=react_progress)
+    return Brain(seat, welcome, attack=attack, escape=escape, react_progress=react_progress, prefer=prefer)

@@ -96,10 +96,11 @@ async def play(client: GameClient, brain: Brain | None, report: BotReport, remat
 async def run_bot(url: str, match_id: str | None = None, seat: int | None = None, kind: str = "attacker",
                   name: str = "", token: str | None = None, rematches: int = 0, react_progress: float = 0.35,
                   deadline: float | None = None, on_message: Callable[[dict], None] | None = None,
-                  until: Callable[[dict], bool] | None = None, alone_timeout: float | None = None) -> BotReport:
+                  until: Callable[[dict], bool] | None = None, alone_timeout: float | None = None,
+                  prefer: str | None = None) -> BotReport:
     """Join ``match_id`` in ``seat`` (or resume with ``token``) and play as ``kind`` until the match is
     over (or ``until(message)``, or the monotonic ``deadline``; see ``play``), then leave the seat.
-    ``url``: ``ws://host:port/ws``."""
+    ``url``: ``ws://host:port/ws``; ``prefer``: the move an attacking bot aims for (``Brain.prefer``)."""
     if token is not None:
         client = await GameClient.resume(url, token)
     else:
@@ -107,7 +108,8 @@ async def run_bot(url: str, match_id: str | None = None, seat: int | None = None
             raise ValueError("run_bot needs a match id or a seat token")
         client = await GameClient.join(url, match_id, seat=seat, name=name or f"{kind} bot")
     report = BotReport(client.seat, kind, token=client.token)
-    brain = make_brain(kind, client.seat, client.welcome, react_progress) if client.seat is not None else None
+    brain = (make_brain(kind, client.seat, client.welcome, react_progress, prefer) if client.seat is not None
+             else None)
     try:
         return await play(client, brain, report, rematches=rematches, until=until, deadline=deadline,
                           on_message=on_message, alone_timeout=alone_timeout)

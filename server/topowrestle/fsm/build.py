@@ -38,11 +38,19 @@ from pathlib import Path
 import numpy as np
 
 from topowrestle.body import Skeleton, load_skeleton
-from topowrestle.control.moves import Move, load_moves
+from topowrestle.control.moves import Move, load_move
 from topowrestle.fsm.plan import THRESHOLD, BuildError, MovePlan, PlannedState, StateKey, linf, plan_move
 from topowrestle.fsm.relation import ENGAGE_DISTANCE, relation
 from topowrestle.fsm.routes import incidence_matrix, skeleton_routes
-from topowrestle.fsm.store import counter_flags, document, source_hashes
+from topowrestle.fsm.store import (
+    FsmError,
+    MovesDirs,
+    counter_flags,
+    document,
+    move_files,
+    moves_dirs,
+    source_hashes,
+)
 
 Progress = Callable[[str], None]
 
@@ -83,10 +91,10 @@ class Edge:
 
 
 def _solve(work: tuple[str, str, str]) -> MovePlan:
-    """Worker: plan one move from (skeleton path, moves directory, move name); top level so it pickles."""
-    skeleton_path, moves_dir, name = work
+    """Worker: plan one move from (skeleton path, move file, move name); top level so it pickles."""
+    skeleton_path, move_path, _ = work
     skeleton = load_skeleton(skeleton_path)
-    move = load_moves(skeleton, Path(moves_dir))[name]
+    move = load_move(Path(move_path), skeleton)
     S = incidence_matrix(skeleton_routes(skeleton), skeleton.n_segments)
     t0 = time.perf_counter()
     plan = plan_move(skeleton, move, S)
@@ -94,9 +102,11 @@ def _solve(work: tuple[str, str, str]) -> MovePlan:
     return plan
 
 
-def plan_all(skeleton_path: Path, moves_dir: Path, names: list[str], jobs: int, progress: Progress) -> list[MovePlan]:
+def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: int,
+             progress: Progress) -> list[MovePlan]:
     """Plan every move, ``jobs`` processes at a time; results in ``names`` order (deterministic)."""
-    work = [(str(skeleton_path), str(moves_dir), name) for name in names]
+    files = move_files(moves_dir)
+    work = [(str(skeleton_path), str(files[name]), name) for name in names]
     if jobs <= 1:
         plans = []
         for k, item in enumerate(work, start=1):
@@ -234,13 +244,19 @@ class Graph:
         return out[0].targets if out else tuple(range(len(self.moves[move].tangles)))
 
 
-def build_fsm(skeleton_path: Path, moves_dir: Path, jobs: int = 2, progress: Progress = print) -> dict:
-    """Build the FSM document (``store`` format) from the skeleton and move files. Deterministic."""
+def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress: Progress = print) -> dict:
+    """Build the FSM document (``store`` format) from the skeleton and move files. Deterministic.
+
+    ``moves_dir``: one directory or several (built-in and user moves); a name in two is a ``BuildError``."""
     started = time.perf_counter()
     skeleton = load_skeleton(skeleton_path)
-    moves = load_moves(skeleton, moves_dir)
+    try:
+        files = move_files(moves_dir)
+    except FsmError as exc:
+        raise BuildError(str(exc)) from None
+    moves = {name: load_move(path, skeleton) for name, path in files.items()}
     if not moves:
-        raise BuildError(f"no moves in {moves_dir}")
+        raise BuildError(f"no moves in {', '.join(map(str, moves_dirs(moves_dir)))}")
     far = [m.name for m in moves.values() if m.start.distance > ENGAGE_DISTANCE]
     if far:
         raise BuildError(f"moves starting farther than ENGAGE_DISTANCE = {ENGAGE_DISTANCE} m: {far}")

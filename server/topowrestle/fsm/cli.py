@@ -12,7 +12,7 @@ from topowrestle.fsm.store import DEFAULT_FSM_PATH, FsmError
 
 def _cmd_build(args: argparse.Namespace) -> int:
     from topowrestle.body import DEFAULT_SKELETON_PATH
-    from topowrestle.control.moves import MOVES_DIR
+    from topowrestle.control.moves import MOVES_DIR, MoveError
     from topowrestle.fsm.build import build_fsm
     from topowrestle.fsm.plan import BuildError
     from topowrestle.fsm.store import write_fsm
@@ -22,9 +22,9 @@ def _cmd_build(args: argparse.Namespace) -> int:
             print(line, flush=True)
 
     try:
-        doc = build_fsm(Path(args.skeleton or DEFAULT_SKELETON_PATH), Path(args.moves or MOVES_DIR), args.jobs,
+        doc = build_fsm(Path(args.skeleton or DEFAULT_SKELETON_PATH), args.moves or [MOVES_DIR], args.jobs,
                         progress)
-    except BuildError as exc:
+    except (BuildError, MoveError) as exc:
         print(f"topowrestle fsm build: {exc}", file=sys.stderr)
         return 1
     path = write_fsm(doc, args.out)
@@ -53,7 +53,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from topowrestle.fsm.runtime import load_fsm
 
     try:
-        fsm = load_fsm(args.fsm)
+        fsm = load_fsm(args.fsm, moves_dir=args.moves)
     except FsmError as exc:
         print(f"topowrestle fsm check: {exc}", file=sys.stderr)
         return 1
@@ -71,7 +71,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--out", type=Path, help=f"output file (default: {DEFAULT_FSM_PATH})")
     build.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                        help="moves solved in parallel (default: %(default)s)")
-    build.add_argument("--moves", type=Path, help="moves directory (default: shared/moves)")
+    build.add_argument("--moves", type=Path, action="append",
+                       help="moves directory, repeat for several, e.g. shared/moves and a user library "
+                            "(default: shared/moves)")
     build.add_argument("--skeleton", type=Path, help="skeleton file (default: shared/skeleton.json)")
     build.add_argument("--quiet", action="store_true", help="no progress output")
     build.set_defaults(func=_cmd_build)
@@ -84,4 +86,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
     check = sub.add_parser("check", help="exit 1 if the FSM file is missing, malformed or stale")
     check.add_argument("--fsm", type=Path, help=f"FSM file (default: {DEFAULT_FSM_PATH})")
+    check.add_argument("--moves", type=Path, action="append",
+                       help="moves directory it must be fresh for, repeat for several (default: shared/moves)")
     check.set_defaults(func=_cmd_check)

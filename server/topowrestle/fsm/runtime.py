@@ -21,7 +21,7 @@ import numpy as np
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import Move, MoveError, parse_move
 from topowrestle.control.tasks import Tangle
-from topowrestle.fsm.store import FsmError, read_fsm
+from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm
 
 
 @dataclass(frozen=True)
@@ -232,6 +232,8 @@ class Fsm:
         return tuple(target.tangles[k] for k in node["members"][to_name])
 
 
-def load_fsm(path: str | Path | None = None, skeleton: Skeleton | None = None) -> Fsm:
-    """Load ``shared/fsm.json`` (or ``path``); FsmError if it is missing, stale or malformed."""
-    return Fsm(read_fsm(Path(path) if path is not None else None), skeleton)
+def load_fsm(path: str | Path | None = None, skeleton: Skeleton | None = None, moves_dir: MovesDirs = None) -> Fsm:
+    """Load ``shared/fsm.json`` (or ``path``); FsmError if it is missing, malformed or stale — built from
+    other files than the skeleton and the moves of ``moves_dir`` (default ``shared/moves``; several
+    directories for an FSM of built-in and user moves)."""
+    return Fsm(read_fsm(Path(path) if path is not None else None, moves_dir=moves_dir), skeleton)

@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -49,19 +51,44 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def source_hashes(skeleton_path: Path | None = None, moves_dir: Path | None = None) -> dict:
-    """SHA-256 of the skeleton file and of every move file (by move name = file stem)."""
+#: One moves directory, or several (the built-in ``shared/moves`` and a user library): their files together.
+MovesDirs = Path | str | Sequence[Path | str] | None
+
+
+def moves_dirs(moves_dir: MovesDirs = None) -> tuple[Path, ...]:
+    """``moves_dir`` as a tuple of directories (None: ``shared/moves`` alone)."""
+    if moves_dir is None:
+        return (MOVES_DIR,)
+    if isinstance(moves_dir, str | Path):
+        return (Path(moves_dir),)
+    return tuple(Path(d) for d in moves_dir)
+
+
+def move_files(moves_dir: MovesDirs = None) -> dict[str, Path]:
+    """Every move file of the directories by move name (= file stem), sorted by name. A name found in two
+    directories is an ``FsmError``: the FSM would not know which one it was built from."""
+    found: dict[str, Path] = {}
+    for directory in moves_dirs(moves_dir):
+        for path in sorted(directory.glob("*.json")):
+            if path.stem in found:
+                raise FsmError(f"the move {path.stem!r} is defined twice: {found[path.stem]} and {path}")
+            found[path.stem] = path
+    return dict(sorted(found.items()))
+
+
+def source_hashes(skeleton_path: Path | None = None, moves_dir: MovesDirs = None) -> dict:
+    """SHA-256 of the skeleton file and of every move file (by move name = file stem) of ``moves_dir``."""
     skeleton_path = Path(skeleton_path or DEFAULT_SKELETON_PATH)
-    moves_dir = Path(moves_dir or MOVES_DIR)
     return {"skeleton": _sha256(skeleton_path),
-            "moves": {p.stem: _sha256(p) for p in sorted(moves_dir.glob("*.json"))}}
+            "moves": {name: _sha256(p) for name, p in move_files(moves_dir).items()}}
 
 
-def counter_flags(moves_dir: Path, moves: dict[str, Move]) -> set[str]:
+def counter_flags(moves_dir: MovesDirs, moves: dict[str, Move]) -> set[str]:
     """Names of the moves whose file says ``"counter": true`` (an FSM-only field ``parse_move`` ignores)."""
     flagged = set()
+    files = move_files(moves_dir)
     for name in moves:
-        value = json.loads((Path(moves_dir) / f"{name}.json").read_text()).get("counter", False)
+        value = json.loads(files[name].read_text()).get("counter", False)
         if not isinstance(value, bool):
             raise FsmError(f"{name}.json: counter must be true or false, got {value!r}")
         if value:
@@ -97,7 +124,10 @@ def document(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], gra
 
 
 def write_fsm(doc: dict, path: Path | None = None) -> Path:
-    """Write the document: the header pretty-printed, one line per node and per edge (readable diffs)."""
+    """Write the document: the header pretty-printed, one line per node and per edge (readable diffs).
+
+    Atomic: written to a temporary file beside ``path`` and renamed over it, so a server loading the
+    FSM while it is rebuilt reads the old file or the new one, never half of one."""
     path = Path(path or DEFAULT_FSM_PATH)
     head = {k: v for k, v in doc.items() if k not in ("nodes", "edges")}
     lines = json.dumps(head, indent=1, ensure_ascii=False)[:-2]  # reopen the object after its last member
@@ -106,13 +136,19 @@ def write_fsm(doc: dict, path: Path | None = None) -> Path:
     body.append(' ],\n "edges": [')
     body.append(",\n".join("  " + json.dumps(e, ensure_ascii=False) for e in doc["edges"]))
     body.append(" ]\n}\n")
-    path.write_text("\n".join(body))
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    try:
+        partial.write_text("\n".join(body))
+        os.replace(partial, path)
+    finally:
+        partial.unlink(missing_ok=True)
     return path
 
 
-def read_fsm(path: Path | None = None, skeleton_path: Path | None = None, moves_dir: Path | None = None,
+def read_fsm(path: Path | None = None, skeleton_path: Path | None = None, moves_dir: MovesDirs = None,
              check_sources: bool = True) -> dict:
-    """Load and validate the file; FsmError if it is missing, malformed, another version or stale."""
+    """Load and validate the file; FsmError if it is missing, malformed, another version or stale (its
+    sources differ from the skeleton and the move files of ``moves_dir``, one directory or several)."""
     path = Path(path or DEFAULT_FSM_PATH)
     hint = "run `topowrestle fsm build` (or `make setup`)"
     try:

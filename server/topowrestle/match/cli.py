@@ -80,7 +80,8 @@ def _cmd_bot(args: argparse.Namespace) -> int:
             print(f"match {match_id} exists: joining it", flush=True)
     try:
         report = asyncio.run(run_bot(ws_url, match_id, seat=args.seat, kind=args.kind, name=args.name or "",
-                                     token=args.token, rematches=args.rematches, on_message=_print_event))
+                                     token=args.token, rematches=args.rematches, on_message=_print_event,
+                                     prefer=args.move))
     except ServerRefused as exc:
         print(f"topowrestle bot: refused: {exc}", file=sys.stderr)
         return 1
@@ -110,4 +111,5 @@ def register(subparsers) -> None:
     bot.add_argument("--name", help="display name (default: '<kind> bot')")
     bot.add_argument("--token", help="resume a held seat with its token instead of joining")
     bot.add_argument("--rematches", type=int, default=0, help="rematches to ask for after the match")
+    bot.add_argument("--move", help="attacker/sparring: aim for this move only (e.g. one made in the posture editor)")
     bot.set_defaults(func=_cmd_bot)

@@ -35,6 +35,7 @@ class ErrorCode(StrEnum):
     SERVER_FULL = "server_full"
     MATCH_CLOSED = "match_closed"  # the match was disposed (or the server is shutting down)
     TOO_SLOW = "too_slow"  # the client did not read its messages in time
+    IDLE = "idle"  # a posture-editor connection sent nothing for editor_idle_s
     # ---- game refusals (not violations: a fair client can race into them)
     NOT_AVAILABLE = "not_available"  # the move is not offered to you now
     SWITCH_NOT_POSSIBLE = "switch_not_possible"  # the FSM has no switch from the current move here
@@ -72,6 +73,7 @@ class CloseCode(IntEnum):
     REPLACED = 4011
     MATCH_CLOSED = 4012
     TOO_SLOW = 4013
+    IDLE = 4014  # posture editor: nothing received for editor_idle_s
 
 
 #: Close code for each refusal that ends a connection.
@@ -87,6 +89,7 @@ CLOSE_FOR = {
     ErrorCode.SERVER_FULL: CloseCode.TRY_AGAIN,
     ErrorCode.MATCH_CLOSED: CloseCode.MATCH_CLOSED,
     ErrorCode.TOO_SLOW: CloseCode.TOO_SLOW,
+    ErrorCode.IDLE: CloseCode.IDLE,
 }
 
 

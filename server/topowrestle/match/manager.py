@@ -1,8 +1,9 @@
 """All matches of one server process: create, find (by id or by seat token), list, dispose, reap.
 
 One process holds many matches (``max_matches``); each runs its own ``MatchRunner`` task, and all
-share one ``MatchLogic`` and one pool of tick threads. Idle matches (nobody connected for
-``empty_match_ttl_s``) are disposed by a reaper task.
+share one pool of tick threads. A match keeps the ``MatchLogic`` (catalogue + FSM) it was created
+with; ``logic`` is what new matches get — replaced after an FSM rebuild, never under a running match.
+Idle matches (nobody connected for ``empty_match_ttl_s``) are disposed by a reaper task.
 """
 
 from __future__ import annotations
@@ -14,10 +15,12 @@ import secrets
 import threading
 import time
 from collections import Counter
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
 from topowrestle.body import Skeleton, load_skeleton
-from topowrestle.control.moves import load_moves
+from topowrestle.control.moves import MOVES_DIR, load_moves
 from topowrestle.match.errors import ErrorCode, GameError
 from topowrestle.match.game import MatchLogic, token_hash
 from topowrestle.match.metrics import Metrics
@@ -37,17 +40,33 @@ class ServerFullError(GameError):
         super().__init__(ErrorCode.SERVER_FULL, message)
 
 
+def load_logic(settings: Settings, skeleton: Skeleton, fsm_path: Path | None = None,
+               moves_dirs: Sequence[Path] | None = None) -> MatchLogic:
+    """The shared rules object around the FSM file ``fsm_path`` (default ``shared/fsm.json``), which must be
+    fresh with respect to the move files of ``moves_dirs`` (default ``shared/moves``). Raises
+    ``FsmUnavailableError``."""
+    offers = Offers.load(skeleton, fsm_path, moves_dirs)
+    return MatchLogic(settings, skeleton, offers.moves(), offers)
+
+
 def build_logic(settings: Settings, skeleton: Skeleton | None = None, fsm_path=None) -> MatchLogic:
-    """The shared rules object: skeleton, move catalogue and the FSM (None, logged, when not built)."""
+    """The shared rules object: skeleton, move catalogue and the FSM (None, logged, when not built).
+
+    Without an explicit ``fsm_path``: the FSM of built-in + user moves (``settings.user_fsm_path``) when
+    the user library has moves and that file is fresh, else ``shared/fsm.json`` (built-in moves only)."""
     skeleton = skeleton or load_skeleton()
+    user_moves = settings.user_moves_dir
+    if fsm_path is None and user_moves.is_dir() and any(user_moves.glob("*.json")):
+        try:
+            return load_logic(settings, skeleton, settings.user_fsm_path, (MOVES_DIR, user_moves))
+        except FsmUnavailableError as exc:
+            log.warning("the user moves are not offered until the FSM is rebuilt (%s)", exc)
     try:
-        offers: Offers | None = Offers.load(skeleton, fsm_path)
+        return load_logic(settings, skeleton, fsm_path)
     except FsmUnavailableError as exc:
         log.warning("no FSM: matches run without attacks (%s)", exc)
-        offers = None
-    # The catalogue is what the FSM was built from (the same files when it is fresh); without one, the
-    # move files, so the client can still show what exists.
-    return MatchLogic(settings, skeleton, offers.moves() if offers is not None else load_moves(skeleton), offers)
+    # Without an FSM the catalogue is the move files, so the client can still show what exists.
+    return MatchLogic(settings, skeleton, load_moves(skeleton), None)
 
 
 class MatchManager:
@@ -105,7 +124,7 @@ class MatchManager:
         """The match where ``token`` holds a seat (None: unknown, or its match is gone)."""
         match_id = self._tokens.get(token_hash(token))
         runner = self.matches.get(match_id) if match_id is not None else None
-        if runner is None or self.logic.find_seat(runner.state, token) is None:
+        if runner is None or runner.logic.find_seat(runner.state, token) is None:
             self._tokens.pop(token_hash(token), None)  # forfeited or disposed: forget it
             return None
         return runner

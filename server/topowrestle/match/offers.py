@@ -9,6 +9,7 @@ would attack, so seat 1's view of the free phase uses the transpose of seat 0's 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -60,14 +61,15 @@ class Offers:
         self._relation = relation
 
     @classmethod
-    def load(cls, skeleton: Skeleton, path: Path | None = None) -> Offers:
-        """Load the built FSM (``shared/fsm.json`` by default) or raise ``FsmUnavailableError``."""
+    def load(cls, skeleton: Skeleton, path: Path | None = None, moves_dirs: Sequence[Path] | None = None) -> Offers:
+        """Load the built FSM (``shared/fsm.json`` by default) or raise ``FsmUnavailableError``; it must be
+        fresh with respect to the move files of ``moves_dirs`` (default: ``shared/moves``)."""
         try:
             from topowrestle.fsm import FsmError, load_fsm, relation
         except ImportError as exc:
             raise FsmUnavailableError(f"the FSM package is not available: {exc}") from exc
         try:
-            fsm = load_fsm(path)
+            fsm = load_fsm(path, moves_dir=moves_dirs)
         except (FsmError, OSError, ValueError) as exc:
             raise FsmUnavailableError(str(exc)) from exc
         return cls(skeleton, fsm, relation)

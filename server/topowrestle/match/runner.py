@@ -24,6 +24,7 @@ import contextlib
 import logging
 import threading
 import time
+from collections.abc import Iterator
 from concurrent.futures import Executor
 from typing import Protocol
 
@@ -39,6 +40,18 @@ log = logging.getLogger("topowrestle.match")
 
 #: Log at most one traceback per match per this many seconds (a failing tick repeats 60 times a second).
 ERROR_LOG_INTERVAL_S = 5.0
+
+
+@contextlib.contextmanager
+def taking_turns(gate: threading.Semaphore | None, wait_s: float) -> Iterator[bool]:
+    """Hold ``gate`` (the server's tick gate) for the block if it comes free within ``wait_s`` seconds, else
+    run the block anyway (one slow holder must not stall everyone); yields whether it got the turn."""
+    turn = gate is not None and gate.acquire(timeout=wait_s)
+    try:
+        yield turn
+    finally:
+        if turn:
+            gate.release()
 
 
 class Recipient(Protocol):
@@ -208,14 +221,10 @@ class MatchRunner:
         # Ticks of different matches take turns: two numeric ticks in parallel threads only fight over the
         # GIL and both overrun (measured, benchmarks/server.py). A tick waits at most tick_gate_wait_s for
         # its turn, so a match stuck in a slow tick delays the others by that much, not by its whole tick.
-        turn = self.gate is not None and self.gate.acquire(timeout=self.settings.tick_gate_wait_s)
-        try:
+        with taking_turns(self.gate, self.settings.tick_gate_wait_s):
             wall0, cpu0 = time.perf_counter(), time.thread_time()
             _, output = self.logic.tick(self.state, intents, now)
             return output, time.perf_counter() - wall0, time.thread_time() - cpu0
-        finally:
-            if turn:
-                self.gate.release()
 
     def _tick_failed(self) -> None:
         self.stats.errors += 1

@@ -9,14 +9,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
 
+from topowrestle import REPO_ROOT
 from topowrestle.control.duel import ENGAGED_PROGRESS, ESCAPE_PROGRESS
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS
 
 
 class SettingsError(ValueError):
     """A setting has an unknown name, a value of the wrong type or one outside its range."""
+
+
+#: The environment variable that moves the user move library's default place (a container volume; the
+#: test suite points it at a temporary directory so a developer's own moves never leak into tests).
+USER_DIR_ENV = "TOPOWRESTLE_USER_DIR"
+DEFAULT_USER_DIR = os.environ.get(USER_DIR_ENV) or str(REPO_ROOT / "var")
 
 
 def _setting(default, doc: str, lo: float | None = None, hi: float | None = None):
@@ -112,6 +121,24 @@ class Settings:
                                           "designed state) is escaped: the defender holds it off", 0.5, 600.0)
     escape_cooldown_s: float = _setting(1.0, "after an escape no new attack may start for this long", 0.0, 60.0)
 
+    # ---------------------------------------------------------------- posture editor and move library
+    user_dir: str = _setting(DEFAULT_USER_DIR, "the user move library: moves/ holds the moves saved by the "
+                                               "posture editor, fsm.json the FSM built from the built-in moves "
+                                               f"(shared/moves) and those (default: ${USER_DIR_ENV} or <repo>/var)")
+    max_user_moves: int = _setting(200, "moves the user library may hold; saving more answers 507", 0, 100000)
+    max_editor_sessions: int = _setting(4, "posture-editor websockets per process; more are closed with 1013",
+                                        0, 1000)
+    editor_hz: float = _setting(30.0, "posture-editor frames per second (each steps the attacker QP 60 Hz ticks "
+                                      "for its share of real time, like the FSM builder)", 1.0, 60.0)
+    editor_rate_per_s: float = _setting(40.0, "inbound posture-editor messages per second (token bucket; "
+                                              "capacity = one second's worth)", 1.0, 1000.0)
+    editor_idle_s: float = _setting(300.0, "a posture-editor connection that sends nothing this long is closed",
+                                    1.0, 86400.0)
+    rebuild_jobs: int = _setting(2, "processes of an FSM rebuild (moves solved in parallel)", 1, 64)
+    rebuild_nice: int = _setting(10, "niceness of the FSM rebuild processes: matches keep the CPU first", 0, 19)
+    rebuild_timeout_s: float = _setting(600.0, "an FSM rebuild running longer than this is stopped and fails",
+                                        5.0, 86400.0)
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -175,6 +202,16 @@ class Settings:
     def describe(cls) -> list[tuple[str, object, str]]:
         """(name, default, description) of every setting, in declaration order."""
         return [(f.name, f.default, f.metadata["doc"]) for f in dataclasses.fields(cls)]
+
+    @property
+    def user_moves_dir(self) -> Path:
+        """Where the posture editor saves moves (``user_dir``/moves)."""
+        return Path(self.user_dir) / "moves"
+
+    @property
+    def user_fsm_path(self) -> Path:
+        """The FSM of built-in + user moves (``user_dir``/fsm.json), beside the user moves, not among them."""
+        return Path(self.user_dir) / "fsm.json"
 
     def as_dict(self) -> dict[str, object]:
         return dataclasses.asdict(self)

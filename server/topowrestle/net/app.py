@@ -7,6 +7,9 @@ Routes (details in ``shared/protocol.md``):
 * ``GET /api/matches`` — open matches (a seat free); ``GET /api/matches/{id}`` — one match's status;
 * ``GET /api/skeleton``, ``GET /api/moves`` — the data the client renders;
 * ``GET /healthz``; ``GET /metrics`` (Prometheus text); ``WS /ws`` — players and spectators;
+* the posture editor: ``GET /api/editor``, ``GET|POST /api/editor/moves`` (save a user move),
+  ``POST /api/editor/rebuild`` and ``GET /api/editor/rebuild[/{id}]`` (the FSM rebuild job),
+  ``WS /ws/editor`` (live solve of a draft);
 * ``/`` — the built web client (``client_web/dist``) or a placeholder page.
 
 This layer validates and forwards; rules live in ``topowrestle.match``.
@@ -26,13 +29,13 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BOT_KINDS
-from topowrestle.match.errors import CloseCode, ErrorCode
+from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
-from topowrestle.match.messages import error_payload
 from topowrestle.match.settings import Settings
-from topowrestle.net.protocol import MATCH_ID_PATTERN, encode
+from topowrestle.net.editor_routes import add_editor_routes
+from topowrestle.net.protocol import MATCH_ID_PATTERN
 from topowrestle.net.server import GameServer
-from topowrestle.net.session import ClientSession
+from topowrestle.net.session import ClientSession, serve_capped
 
 CLIENT_DIST = REPO_ROOT / "client_web" / "dist"
 CLIENT_PLACEHOLDER = REPO_ROOT / "client_web" / "placeholder.html"
@@ -45,6 +48,9 @@ class CreateMatch(BaseModel):
     model_config = ConfigDict(extra="forbid")
     bot: Literal[BOT_KINDS] | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
+    bot_move: str | None = Field(None, max_length=48,
+                                 description="the move the bot aims for (one of GET /api/moves, e.g. a hold just "
+                                             "made in the posture editor); 422 unknown_move otherwise")
     id: str | None = Field(None, pattern=MATCH_ID_PATTERN.pattern,
                            description="a chosen match id (e.g. a fixed demo match); 409 if it is taken")
 
@@ -79,7 +85,6 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
                   lifespan=lifespan)
     app.state.game = game
     skeleton_spec = game.logic.skeleton.spec
-    catalogue = game.logic.catalogue
 
     @app.get("/healthz")
     def healthz() -> dict:
@@ -96,11 +101,16 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
 
     @app.get("/api/moves")
     def moves() -> JSONResponse:
-        return JSONResponse({"moves": catalogue, "fsm": game.logic.offers is not None})
+        # game.logic is read per request: after an FSM rebuild it is the new catalogue.
+        return JSONResponse({"moves": game.logic.catalogue, "fsm": game.logic.offers is not None})
 
     @app.post("/api/matches", status_code=201)
     async def create_match(request: Request, body: CreateMatch | None = None) -> dict:
         body = body or CreateMatch()
+        if body.bot_move is not None and (body.bot is None or body.bot_move not in game.logic.moves):
+            message = ("bot_move needs a bot" if body.bot is None
+                       else f"there is no move {body.bot_move!r} in this server's catalogue")
+            raise HTTPException(422, detail={"code": ErrorCode.UNKNOWN_MOVE.value, "message": message})
         if body.bot is not None and len(game.bots) >= game.settings.max_bots:
             raise HTTPException(503, detail={"code": ErrorCode.SERVER_FULL.value, "message": "no bot available"})
         if body.id is not None and game.manager.get(body.id) is not None:
@@ -112,9 +122,10 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
             raise HTTPException(503, detail={"code": exc.code.value, "message": exc.message}) from None
         human_seats = (0, 1) if body.bot is None else (1 - body.bot_seat,)
         if body.bot is not None:
-            game.spawn_bot(_ws_url(request), runner.id, body.bot_seat, body.bot)
+            game.spawn_bot(_ws_url(request), runner.id, body.bot_seat, body.bot, body.bot_move)
         return {"id": runner.id, "ws": WS_PATH, "links": _links(runner.id, human_seats),
-                "bot": None if body.bot is None else {"kind": body.bot, "seat": body.bot_seat},
+                "bot": None if body.bot is None else {"kind": body.bot, "seat": body.bot_seat,
+                                                      "move": body.bot_move},
                 "status": await runner.status()}
 
     @app.get("/api/matches")
@@ -131,17 +142,10 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
 
     @app.websocket(WS_PATH)
     async def websocket(ws: WebSocket) -> None:
-        if game.connections >= game.settings.max_connections:
-            await ws.accept()
-            await ws.send_bytes(encode(error_payload(ErrorCode.SERVER_FULL.value, "too many connections")))
-            await ws.close(int(CloseCode.TRY_AGAIN), ErrorCode.SERVER_FULL.value)
-            game.metrics.clients_dropped.inc("server_full")
-            return
-        game.connections += 1
-        try:
-            await ClientSession(ws, game).run()
-        finally:
-            game.connections -= 1
+        await serve_capped(ws, game, "connections", game.settings.max_connections, "too many connections",
+                           ClientSession)
+
+    add_editor_routes(app, game)
 
     if (CLIENT_DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=CLIENT_DIST, html=True), name="client")

@@ -55,7 +55,10 @@ class Leave:
 
 @dataclass(frozen=True)
 class FieldSpec:
-    """One field: its kind ("int", "number", "bool", "str", "vec3", "choice"), range and meaning."""
+    """One field: its kind ("int", "number", "bool", "str", "vec3", "choice", "map"), range and meaning.
+
+    A "map" field is a nested structure checked by ``parse`` (value → typed value, ``ValueError`` /
+    ``TypeError`` saying what is wrong), e.g. the posture editor's draft move."""
 
     kind: str
     doc: str
@@ -69,6 +72,7 @@ class FieldSpec:
     bounds: tuple[tuple[float, float], ...] | None = None  # vec3: (lo, hi) per axis
     default: object = None
     range_code: ErrorCode = ErrorCode.BAD_FIELD  # code for a well-typed value out of range
+    parse: Callable[[object], object] | None = None  # "map" fields
 
     def check(self, name: str, value: object) -> object:
         if value is None:
@@ -102,6 +106,13 @@ class FieldSpec:
             axes = self.bounds or ((None, None),) * 3
             return tuple(self._number(f"{name}[{k}]", v, lo, hi) for k, (v, (lo, hi)) in enumerate(zip(value, axes,
                                                                                                       strict=True)))
+        if self.kind == "map":
+            if not isinstance(value, dict):
+                raise ProtocolError(ErrorCode.BAD_FIELD, f"{name} must be a map")
+            try:
+                return self.parse(value)
+            except (ValueError, TypeError) as exc:
+                raise ProtocolError(self.range_code, f"{name}: {exc}") from None
         raise AssertionError(f"unknown field kind {self.kind}")
 
     def _range(self, name: str, value: float) -> None:
@@ -179,10 +190,15 @@ def client_messages(settings: Settings, n_segments: int, move_names: tuple[str, 
         MessageSpec("ready", "ready to start the match", {}, lambda v: Ready(), intent=True),
         MessageSpec("rematch", "ask for a rematch once the match is over", {}, lambda v: Rematch(), intent=True),
         MessageSpec("leave", "leave the match (a player's seat is released)", {}, lambda v: Leave()),
-        MessageSpec("ping", "round-trip probe; answered by pong", {
-            "id": FieldSpec("int", "echoed in pong", lo=0, hi=PING_ID_MAX),
-        }, lambda v: Ping(v["id"])),
+        ping_spec(),
     ]
+
+
+def ping_spec() -> MessageSpec:
+    """``ping``, the same on the game's and the posture editor's websockets."""
+    return MessageSpec("ping", "round-trip probe; answered by pong", {
+        "id": FieldSpec("int", "echoed in pong", lo=0, hi=PING_ID_MAX),
+    }, lambda v: Ping(v["id"]))
 
 
 def _reject_ext(code: int, data: bytes) -> object:
@@ -192,9 +208,12 @@ def _reject_ext(code: int, data: bytes) -> object:
 class Protocol:
     """Decoder/validator of client messages and encoder of server messages for one server's limits."""
 
-    def __init__(self, settings: Settings, n_segments: int, move_names: tuple[str, ...]) -> None:
+    def __init__(self, settings: Settings, n_segments: int = 0, move_names: tuple[str, ...] = (),
+                 specs: list[MessageSpec] | None = None) -> None:
+        """The game's messages (``client_messages``), or ``specs`` (the posture editor's)."""
         self.settings = settings
-        self.specs = {spec.type: spec for spec in client_messages(settings, n_segments, move_names)}
+        specs = specs if specs is not None else client_messages(settings, n_segments, move_names)
+        self.specs = {spec.type: spec for spec in specs}
 
     def decode(self, data: bytes) -> tuple[MessageSpec, object]:
         """(spec, typed message) of one binary frame; ``ProtocolError`` otherwise."""

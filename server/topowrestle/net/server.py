@@ -1,19 +1,24 @@
-"""The objects one server process shares: settings, metrics, the match manager, the protocol, bots."""
+"""The objects one server process shares: settings, metrics, the match manager, the protocol, bots,
+the move library, FSM rebuilds and the posture-editor sessions."""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
 import logging
+import os
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
 
+from topowrestle.editor import MoveLibrary, Rebuilder
 from topowrestle.match.game import MatchLogic
-from topowrestle.match.manager import MatchManager, build_logic
+from topowrestle.match.manager import MatchManager, build_logic, load_logic
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.settings import Settings
+from topowrestle.net.editor import editor_messages
 from topowrestle.net.protocol import Protocol
 
 log = logging.getLogger("topowrestle.net")
-
 
 
 class GameServer:
@@ -27,20 +32,51 @@ class GameServer:
         self.protocol = Protocol(self.settings, self.logic.skeleton.n_segments, tuple(self.logic.moves))
         self.connections = 0
         self.bots: set[asyncio.Task] = set()
+        self.library = MoveLibrary(self.logic.skeleton, self.settings.user_moves_dir,
+                                   max_user_moves=self.settings.max_user_moves)
+        self.rebuilder = Rebuilder(self.settings, self.library, self.install_fsm)
+        self.editor_sessions = 0
+        self.editor_protocol = Protocol(self.settings, specs=editor_messages(self.logic.skeleton))
+        # Editor solves run here, off the event loop; one thread per session at most (each is sequential).
+        self.editor_executor = ThreadPoolExecutor(max(1, self.settings.max_editor_sessions),
+                                                  thread_name_prefix="editor")
 
     async def start(self) -> None:
         await self.manager.start()
 
     async def stop(self) -> None:
+        await self.rebuilder.stop()
         for task in list(self.bots):
             task.cancel()
         for task in list(self.bots):
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         await self.manager.stop()
+        self.editor_executor.shutdown(wait=False, cancel_futures=True)
 
-    def spawn_bot(self, ws_url: str, match_id: str, seat: int, kind: str) -> None:
-        """Run a bot of ``kind`` in ``seat`` of the match, connected over the websocket like any client.
+    # ------------------------------------------------------------------ the FSM in service
+    def install_logic(self, logic: MatchLogic) -> None:
+        """Serve ``logic`` (catalogue + FSM) to matches created from now on. Running matches keep the
+        logic they were created with; their clients may name the new moves (the protocol knows them),
+        which those matches refuse as ``not_available`` like any move they do not offer."""
+        self.logic = logic
+        self.manager.logic = logic
+        self.protocol = Protocol(self.settings, logic.skeleton.n_segments, tuple(logic.moves))
+
+    async def install_fsm(self, built: Path, dirs: tuple[Path, ...]) -> list[str]:
+        """Load the rebuilt FSM file ``built`` (fresh with respect to ``dirs``), make it the user FSM file
+        and serve it to new matches; the move names it offers. Raises (keeping the FSM in use) if it does
+        not load."""
+        logic = await asyncio.to_thread(load_logic, self.settings, self.logic.skeleton, built, dirs)
+        os.replace(built, self.settings.user_fsm_path)
+        self.install_logic(logic)
+        log.info("FSM rebuilt: %d moves offered in new matches", len(logic.moves))
+        return list(logic.moves)
+
+    # ------------------------------------------------------------------ bots
+    def spawn_bot(self, ws_url: str, match_id: str, seat: int, kind: str, prefer: str | None = None) -> None:
+        """Run a bot of ``kind`` in ``seat`` of the match, connected over the websocket like any client;
+        ``prefer``: the move it aims for (``Brain.prefer``).
 
         Raises ``RuntimeError`` at ``max_bots``."""
         if len(self.bots) >= self.settings.max_bots:
@@ -51,7 +87,7 @@ class GameServer:
             try:
                 # Plays rematches for as long as its human stays; leaves when alone (so the match can go).
                 await run_bot(ws_url, match_id, seat=seat, kind=kind, name=f"{kind} bot", rematches=1000,
-                              alone_timeout=self.settings.empty_match_ttl_s)
+                              alone_timeout=self.settings.empty_match_ttl_s, prefer=prefer)
             except Exception:
                 log.exception("server-hosted %s bot in match %s stopped", kind, match_id)
 

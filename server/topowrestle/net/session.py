@@ -17,14 +17,17 @@ import asyncio
 import contextlib
 import logging
 import time
-from typing import TYPE_CHECKING
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Protocol
 
 from starlette.websockets import WebSocket
 
 from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, GameError, JoinError, ProtocolError
 from topowrestle.match.game import PROTOCOL_VERSION
 from topowrestle.match.messages import Outgoing, error_payload
+from topowrestle.match.metrics import Metrics
 from topowrestle.match.runner import MatchRunner
+from topowrestle.match.settings import Settings
 from topowrestle.net.limits import TokenBucket
 from topowrestle.net.outbox import CloseRequest, Outbox
 from topowrestle.net.protocol import Join, Leave, MessageSpec, Ping, Resume, encode
@@ -33,6 +36,55 @@ if TYPE_CHECKING:
     from topowrestle.net.server import GameServer
 
 log = logging.getLogger("topowrestle.net")
+
+
+class Session(Protocol):
+    """A websocket's handler (``ClientSession``, ``EditorSession``): runs until the connection ends."""
+
+    async def run(self) -> None: ...
+
+
+async def refuse_full(ws: WebSocket, metrics: Metrics, message: str) -> None:
+    """Turn a connection away at a capacity limit: accept, ``error(server_full)``, close 1013."""
+    await ws.accept()
+    await ws.send_bytes(encode(error_payload(ErrorCode.SERVER_FULL.value, message)))
+    await ws.close(int(CloseCode.TRY_AGAIN), ErrorCode.SERVER_FULL.value)
+    metrics.clients_dropped.inc("server_full")
+
+
+async def serve_capped(ws: WebSocket, game: GameServer, count: str, limit: int, refusal: str,
+                       session: Callable[[WebSocket, GameServer], Session]) -> None:
+    """Run ``session(ws, game)`` while counting it in ``game.<count>`` — or, with ``limit`` of them open
+    already, turn the connection away (``refuse_full`` saying ``refusal``)."""
+    if getattr(game, count) >= limit:
+        await refuse_full(ws, game.metrics, refusal)
+        return
+    setattr(game, count, getattr(game, count) + 1)
+    try:
+        await session(ws, game).run()
+    finally:
+        setattr(game, count, getattr(game, count) - 1)
+
+
+async def write_outbox(ws: WebSocket, outbox: Outbox, settings: Settings, metrics: Metrics,
+                       drop: Callable[[str], None]) -> None:
+    """A connection's writer: drain ``outbox`` into ``ws`` until its close request (sent, then done) or
+    the connection fails. A send blocked for ``send_stall_s`` calls ``drop("too_slow")`` and stops."""
+    while True:
+        item = await outbox.get()
+        if isinstance(item, CloseRequest):
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(ws.close(item.code, item.reason), settings.close_timeout_s)
+            return
+        kind, data = item
+        try:
+            await asyncio.wait_for(ws.send_bytes(data), settings.send_stall_s)
+        except TimeoutError:
+            drop("too_slow")
+            return
+        except Exception: # any failure to write means the connection is gone
+            return
+        metrics.messages_out.inc(kind)
 
 
 class ClientSession:
@@ -96,21 +148,7 @@ class ClientSession:
             self._abort.set()
 
     async def _write(self) -> None:
-        while True:
-            item = await self.outbox.get()
-            if isinstance(item, CloseRequest):
-                with contextlib.suppress(Exception):
-                    await asyncio.wait_for(self.ws.close(item.code, item.reason), self.settings.close_timeout_s)
-                return
-            kind, data = item
-            try:
-                await asyncio.wait_for(self.ws.send_bytes(data), self.settings.send_stall_s)
-            except TimeoutError:
-                self._drop("too_slow")
-                return
-            except Exception: # any failure to write means the connection is gone
-                return
-            self.metrics.messages_out.inc(kind)
+        await write_outbox(self.ws, self.outbox, self.settings, self.metrics, self._drop)
 
     async def _read(self) -> None:
         while True:

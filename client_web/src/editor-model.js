@@ -1,0 +1,174 @@
+// The posture editor's state without the DOM: the draft move (placement + tangles), slider ranges from
+// the server's editor_welcome, name checks mirroring the server's, heat-map colours and texts. The
+// server validates everything again; this only keeps the controls inside what it accepts.
+
+/** Slider steps: writhe and center in hundredths, density in hundredths of a radian, distance in cm. */
+export const STEPS = { writhe: 0.01, center: 0.01, density: 0.01, distance: 0.01 };
+export const NAME_PATTERN = /^[a-z][a-z0-9_]{0,47}$/; // the move format's (control/moves.py)
+export const MAX_DISPLAY_CHARS = 40;
+
+const clamp = (v, lo, hi) => Math.min(hi, Math.max(lo, v));
+const round = (v, step) => Math.round(v / step) * step;
+/** Values go to the server rounded to their slider step (no 0.30000000000000004 in move files). */
+const tidy = (v, step) => Number(round(v, step).toFixed(4));
+
+/** The largest |writhe| a chain pair can reach: σ per segment pair (eq. 7), and the format's bound. */
+export function writheLimit(info, attacker, defender) {
+  const { sigma, writhe } = info.ranges;
+  return Math.min(writhe[1], sigma * info.chains[attacker] * info.chains[defender]);
+}
+
+/** The draft a new editor starts from: behind the defender, the right arm at the neck, untangled. */
+export function defaultDraft(info) {
+  const chains = Object.keys(info.chains);
+  const attacker = chains.includes('right_arm') ? 'right_arm' : chains[0];
+  const defender = chains.includes('neck_head') ? 'neck_head' : chains[0];
+  return {
+    start: { relation: info.relations.includes('behind') ? 'behind' : info.relations[0], distance: 0.3 },
+    tangles: [{ attacker, defender, writhe: 0, center: [0, 0], density: 0 }],
+  };
+}
+
+/** The four sliders of one tangle (the paper's scroll bars): key, label, range, step. */
+export function sliderSpecs(info, tangle) {
+  const w = writheLimit(info, tangle.attacker, tangle.defender);
+  const [clo, chi] = info.ranges.center;
+  const [dlo, dhi] = info.ranges.density;
+  return [
+    { key: 'writhe', label: 'Writhe', min: -w, max: w, step: STEPS.writhe, hint: 'how much the chains twist around each other (signed)' },
+    { key: 'c1', label: 'Center · attacker', min: clo, max: chi, step: STEPS.center, hint: 'where along the attacker chain: −½ root … ½ end' },
+    { key: 'c2', label: 'Center · defender', min: clo, max: chi, step: STEPS.center, hint: 'where along the defender chain: −½ root … ½ end' },
+    { key: 'density', label: 'Density', min: dlo, max: dhi, step: STEPS.density, hint: '+π/4 attacker wraps one spot, −π/4 the reverse, 0 both twist' },
+  ];
+}
+
+/** A tangle's slider value by key. */
+export function sliderValue(tangle, key) {
+  if (key === 'c1') return tangle.center[0];
+  if (key === 'c2') return tangle.center[1];
+  return tangle[key];
+}
+
+/** A copy of the draft with tangle `index`'s `key` set to `value`, clamped to its slider's range. */
+export function setTangleValue(info, draft, index, key, value) {
+  const tangles = draft.tangles.map((t) => ({ ...t, center: [...t.center] }));
+  const t = tangles[index];
+  const spec = sliderSpecs(info, t).find((s) => s.key === key);
+  const v = tidy(clamp(Number(value), spec.min, spec.max), spec.step);
+  if (key === 'c1') t.center[0] = v;
+  else if (key === 'c2') t.center[1] = v;
+  else t[key] = v;
+  return { ...draft, tangles };
+}
+
+/** A copy with tangle `index`'s chains changed; its writhe is clamped to the new pair's reach. */
+export function setTangleChains(info, draft, index, attacker, defender) {
+  if (pairUsed(draft, attacker, defender, index)) return draft;
+  const tangles = draft.tangles.map((t, k) => (k === index ? { ...t, attacker, defender, center: [...t.center] } : t));
+  const limit = writheLimit(info, attacker, defender);
+  tangles[index].writhe = tidy(clamp(tangles[index].writhe, -limit, limit), STEPS.writhe);
+  return { ...draft, tangles };
+}
+
+export function setPlacement(info, draft, relation, distance) {
+  const [lo, hi] = info.ranges.distance;
+  return { ...draft, start: { relation, distance: tidy(clamp(Number(distance), lo, hi), STEPS.distance) } };
+}
+
+/** True when another tangle (not `except`) already pairs these chains: each pair appears once. */
+export function pairUsed(draft, attacker, defender, except = -1) {
+  return draft.tangles.some((t, k) => k !== except && t.attacker === attacker && t.defender === defender);
+}
+
+/** A copy with one more (untangled) tangle on the first free chain pair, or the same draft when full. */
+export function addTangle(info, draft) {
+  if (draft.tangles.length >= info.ranges.tangles[1]) return draft;
+  const chains = Object.keys(info.chains);
+  for (const attacker of chains) {
+    for (const defender of chains) {
+      if (!pairUsed(draft, attacker, defender)) {
+        return { ...draft, tangles: [...draft.tangles, { attacker, defender, writhe: 0, center: [0, 0], density: 0 }] };
+      }
+    }
+  }
+  return draft;
+}
+
+/** A copy without tangle `index` (a move keeps at least one). */
+export function removeTangle(draft, index) {
+  if (draft.tangles.length <= 1) return draft;
+  return { ...draft, tangles: draft.tangles.filter((_, k) => k !== index) };
+}
+
+/** The `draft` message (shared/protocol.md §10). */
+export function draftMessage(seq, draft, selected) {
+  return { type: 'draft', seq, selected, move: draft };
+}
+
+/** The body of POST /api/editor/moves. */
+export function saveRequest(draft, { name, displayName, description = '', replace = false }) {
+  const move = { format: 1, name, display_name: displayName.trim(), start: draft.start, tangles: draft.tangles };
+  if (description.trim()) move.description = description.trim();
+  return { move, replace };
+}
+
+/** Why `name` cannot be saved (null: it can), as the server would say; `builtin` names are refused. */
+export function nameProblem(name, builtin = []) {
+  if (!name) return 'Give the move a name (lower-case letters, digits and _).';
+  if (/[/\\]|\.\./.test(name)) return 'A move name cannot contain path separators or "..".';
+  if (name.length > 48) return 'A move name has at most 48 characters.';
+  if (!NAME_PATTERN.test(name)) return 'A move name starts with a lower-case letter and has only lower-case letters, digits and _.';
+  if (builtin.includes(name)) return `“${name}” is a built-in move: choose another name.`;
+  return null;
+}
+
+/** Why `text` cannot be the display name (null: it can). */
+export function displayProblem(text) {
+  const t = text.trim();
+  if (!t) return 'Give the move a display name (shown on its icon).';
+  if (t.length > MAX_DISPLAY_CHARS) return `The display name has at most ${MAX_DISPLAY_CHARS} characters.`;
+  return null;
+}
+
+/** A move name made from a display name: "Rear neck crank!" → "rear_neck_crank". */
+export function nameFromDisplay(text) {
+  const slug = text.toLowerCase().normalize('NFKD').replace(/[^a-z0-9]+/g, '_').replace(/^[^a-z]+|_+$/g, '');
+  return slug.slice(0, 48).replace(/_+$/, '');
+}
+
+/**
+ * Heat-map colour of one writhe-matrix element, as [r, g, b] 0…255: the paper's Fig. 3 shows the
+ * amplitude as darkness; we keep the sign too — positive toward the attacker's yellow, negative toward
+ * the defender's purple — with the amplitude saturating at σ (the bound every element keeps).
+ */
+export function heatColor(value, sigma) {
+  const a = clamp(Math.abs(value) / sigma, 0, 1) ** 0.7;
+  const base = [34, 31, 46];
+  const tip = value >= 0 ? [242, 194, 48] : [160, 110, 240];
+  return base.map((b, k) => Math.round(b + a * (tip[k] - b)));
+}
+
+/** "0.38" with a sign only when negative, for the value labels. */
+export function formatValue(v, digits = 2) {
+  return (Math.abs(v) < 0.5 * 10 ** -digits ? 0 : v).toFixed(digits);
+}
+
+/** What to tell the author when the server refuses a save (its `detail.code`, shared/protocol.md §10). */
+export function saveErrorText(error, name) {
+  switch (error.code) {
+    case 'move_exists': return `You already saved a move called “${name}”: tick “overwrite” to replace it, or choose another name.`;
+    case 'builtin_move': return `“${name}” is a built-in move: choose another name.`;
+    case 'library_full': return 'The move library is full: no more moves can be saved on this server.';
+    default: return `The move was not saved: ${error.message}`;
+  }
+}
+
+/** One line for a rebuild job's state (GET /api/editor/rebuild). */
+export function rebuildText(job) {
+  if (!job) return '';
+  if (job.state === 'running') {
+    return job.total ? `Rebuilding the FSM: ${job.done} of ${job.total} moves solved…` : 'Rebuilding the FSM…';
+  }
+  if (job.state === 'failed') return `The FSM rebuild failed: ${job.error}. The previous FSM stays in use.`;
+  return `FSM rebuilt in ${job.seconds.toFixed(1)} s.`;
+}

@@ -1,0 +1,103 @@
+import { describe, expect, it } from 'vitest';
+import {
+  addTangle, defaultDraft, displayProblem, draftMessage, heatColor, nameFromDisplay, nameProblem, rebuildText,
+  removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, writheLimit,
+} from '../src/editor-model.js';
+import { parseLink } from '../src/links.js';
+
+/** The server's editor_welcome / GET /api/editor fields the model reads (shared/protocol.md §10). */
+const INFO = {
+  chains: { left_arm: 4, right_arm: 4, neck_head: 2, torso: 2, left_leg: 3, right_leg: 3 },
+  relations: ['behind', 'front', 'left', 'right'],
+  ranges: { distance: [0.2, 0.9], writhe: [-3, 3], center: [-0.5, 0.5], density: [-Math.PI / 4, Math.PI / 4], sigma: 0.2, tangles: [1, 6] },
+};
+
+describe('the draft', () => {
+  it('starts behind the defender with the right arm at the neck, untangled', () => {
+    const draft = defaultDraft(INFO);
+    expect(draft.start).toEqual({ relation: 'behind', distance: 0.3 });
+    expect(draft.tangles).toEqual([{ attacker: 'right_arm', defender: 'neck_head', writhe: 0, center: [0, 0], density: 0 }]);
+  });
+
+  it('bounds the writhe slider by σ per segment pair, and the others by the move format', () => {
+    expect(writheLimit(INFO, 'right_arm', 'neck_head')).toBeCloseTo(1.6);
+    expect(writheLimit(INFO, 'left_arm', 'right_arm')).toBeCloseTo(3.0); // 0.2·16 = 3.2, capped at 3
+    const [w, c1, c2, d] = sliderSpecs(INFO, defaultDraft(INFO).tangles[0]);
+    expect([w.min, w.max]).toEqual([-writheLimit(INFO, 'right_arm', 'neck_head'), writheLimit(INFO, 'right_arm', 'neck_head')]);
+    expect([c1.min, c1.max, c2.min, c2.max]).toEqual([-0.5, 0.5, -0.5, 0.5]);
+    expect(d.max).toBeCloseTo(Math.PI / 4);
+  });
+
+  it('clamps and rounds slider values without touching the original draft', () => {
+    const draft = defaultDraft(INFO);
+    const next = setTangleValue(INFO, draft, 0, 'writhe', 0.38000001);
+    expect(next.tangles[0].writhe).toBe(0.38);
+    expect(draft.tangles[0].writhe).toBe(0);
+    expect(setTangleValue(INFO, draft, 0, 'c2', 9).tangles[0].center).toEqual([0, 0.5]);
+    expect(setTangleValue(INFO, draft, 0, 'density', -5).tangles[0].density).toBeCloseTo(-0.79, 2);
+    expect(setPlacement(INFO, draft, 'front', 3).start).toEqual({ relation: 'front', distance: 0.9 });
+  });
+
+  it('adds tangles on free chain pairs up to six, keeps one, and refuses a repeated pair', () => {
+    let draft = defaultDraft(INFO);
+    for (let k = 0; k < 8; k += 1) draft = addTangle(INFO, draft);
+    expect(draft.tangles).toHaveLength(6);
+    const pairs = draft.tangles.map((t) => `${t.attacker}>${t.defender}`);
+    expect(new Set(pairs).size).toBe(6);
+    expect(setTangleChains(INFO, draft, 1, 'right_arm', 'neck_head')).toBe(draft); // tangle 0 has that pair
+    let one = defaultDraft(INFO);
+    one = removeTangle(one, 0);
+    expect(one.tangles).toHaveLength(1);
+  });
+
+  it('clamps the writhe to the reach of newly picked chains', () => {
+    const draft = setTangleValue(INFO, setTangleChains(INFO, defaultDraft(INFO), 0, 'right_arm', 'left_arm'), 0, 'writhe', 2.5);
+    expect(setTangleChains(INFO, draft, 0, 'right_arm', 'torso').tangles[0].writhe).toBeCloseTo(1.6);
+  });
+});
+
+describe('messages and saving', () => {
+  it('sends the draft as the protocol says and saves it as a move file', () => {
+    const draft = defaultDraft(INFO);
+    expect(draftMessage(3, draft, 0)).toEqual({ type: 'draft', seq: 3, selected: 0, move: draft });
+    const body = saveRequest(draft, { name: 'one_arm_choke', displayName: ' One-arm choke ', replace: false });
+    expect(body).toEqual({ move: { format: 1, name: 'one_arm_choke', display_name: 'One-arm choke', start: draft.start, tangles: draft.tangles }, replace: false });
+  });
+
+  it('explains invalid names the way the server refuses them', () => {
+    expect(nameProblem('', [])).toMatch(/name/);
+    expect(nameProblem('../etc', [])).toMatch(/path separators/);
+    expect(nameProblem('a/b', [])).toMatch(/path separators/);
+    expect(nameProblem('Choke', [])).toMatch(/lower-case/);
+    expect(nameProblem('a'.repeat(49), [])).toMatch(/48/);
+    expect(nameProblem('rear_choke', ['rear_choke'])).toMatch(/built-in/);
+    expect(nameProblem('one_arm_choke', ['rear_choke'])).toBeNull();
+    expect(displayProblem('  ')).toMatch(/display name/);
+    expect(displayProblem('x'.repeat(41))).toMatch(/40/);
+    expect(nameFromDisplay('One-arm Choke!')).toBe('one_arm_choke');
+    expect(nameFromDisplay('3 way lock')).toBe('way_lock');
+  });
+
+  it('colours the heat map by sign, saturating at σ', () => {
+    expect(heatColor(0.2, 0.2)).toEqual([242, 194, 48]);
+    expect(heatColor(-1, 0.2)).toEqual([160, 110, 240]);
+    expect(heatColor(0, 0.2)).toEqual([34, 31, 46]);
+  });
+
+  it('words the server\'s save refusals for the author', () => {
+    expect(saveErrorText({ code: 'move_exists' }, 'mine')).toMatch(/overwrite/);
+    expect(saveErrorText({ code: 'invalid_move', message: 'tangles[0].writhe must lie in [-1.6, 1.6]' }, 'x'))
+      .toBe('The move was not saved: tangles[0].writhe must lie in [-1.6, 1.6]');
+  });
+
+  it('describes rebuild jobs', () => {
+    expect(rebuildText({ state: 'running', done: 3, total: 13 })).toMatch(/3 of 13/);
+    expect(rebuildText({ state: 'failed', error: 'boom' })).toMatch(/boom.*previous FSM/);
+    expect(rebuildText({ state: 'succeeded', seconds: 15.2 })).toMatch(/15\.2 s/);
+  });
+
+  it('opens the editor at /?editor=1', () => {
+    expect(parseLink('?editor=1')).toEqual({ kind: 'editor' });
+    expect(parseLink('?editor=0')).toEqual({ kind: 'lobby' });
+  });
+});

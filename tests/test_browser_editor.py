@@ -1,0 +1,151 @@
+"""Issue 7's acceptance in real headless Chromium: a new hold is authored with the posture editor's
+sliders (the paper's Fig. 4), saved, the FSM rebuilt with its progress shown, and a bot match then
+offers the new move and completes it (a lock) — without restarting the server, while a match created
+before the rebuild keeps its catalogue. A server restarted on the same user library offers it too.
+
+Screenshots land in test-artifacts/browser/.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from browser.harness import (
+    assert_not_blank,
+    browser,  # noqa: F401 — fixtures are found by name in this module
+    joined,
+    open_page,  # noqa: F401
+    press,
+    screenshot,
+    wait_until,
+)
+from topowrestle.bots import run_bot
+from topowrestle.bots.client import GameClient
+from topowrestle.net.live import LiveServer
+
+NAME, TITLE = "one_arm_choke", "One-arm choke"
+#: Short rounds so the bot match ends soon after the lock; matches outlive the rebuild unattended.
+SETTINGS = {"countdown_s": 0.5, "lock_hold_s": 1.0, "points_to_win": 1, "max_rounds": 1, "empty_match_ttl_s": 600}
+
+
+def run_async(coroutine):
+    """Run a coroutine to its end in a thread of its own (Playwright's sync API owns this thread's loop)."""
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, coroutine).result()
+
+
+def editor(tab, expression: str):
+    return tab.page.evaluate(f"() => {{ const e = window.topowrestle.editor; return {expression}; }}")
+
+
+def slide(tab, key: str, presses: int) -> None:
+    """Move a slider with the keyboard, as a user would: one arrow key press per step (0.01)."""
+    tab.page.focus(f"#ed-{key}")
+    for _ in range(abs(presses)):
+        tab.page.keyboard.press("ArrowRight" if presses > 0 else "ArrowLeft")
+
+
+async def bot_match(server: LiveServer, match_id: str) -> tuple:
+    offered: list[tuple[str, ...]] = []
+
+    def seen(message: dict) -> None:
+        if message["type"] == "snapshot" and message["moves"]:
+            offered.append(tuple(message["moves"]))
+
+    idle = asyncio.create_task(run_bot(server.ws_url, match_id, seat=1, kind="idle", deadline=time.monotonic() + 120))
+    attacker = await run_bot(server.ws_url, match_id, seat=0, kind="attacker", prefer=NAME, on_message=seen,
+                             deadline=time.monotonic() + 120)
+    await idle
+    return attacker, offered
+
+
+async def catalogue_of(server: LiveServer, match_id: str) -> list[str]:
+    client = await GameClient.join(server.ws_url, match_id, role="spectator")
+    try:
+        return [m["name"] for m in client.welcome["moves"]]
+    finally:
+        await client.close()
+
+
+def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_match(open_page, tmp_path):  # noqa: F811
+    with LiveServer({"user_dir": tmp_path, **SETTINGS}) as server:
+        before = server.create_match()["id"]  # running before the rebuild: must keep its catalogue
+        tab = open_page()
+        tab.page.goto(server.base_url)
+        tab.page.click("#open-editor")
+        wait_until(lambda: editor(tab, "e && e.frames > 0"), 30, what="the first solved frame")
+        assert tab.page.input_value("#ed-relation") == "behind"
+
+        # Add a tangle and take it away again; the sliders edit the selected one.
+        tab.page.click("#ed-add")
+        assert tab.page.locator("#ed-tangles li").count() == 2
+        tab.page.locator("#ed-tangles li").nth(1).locator(".ed-remove").click()
+        assert tab.page.locator("#ed-tangles li").count() == 1
+        slide(tab, "writhe", 38)
+        slide(tab, "c1", 5)
+        slide(tab, "c2", 5)
+        slide(tab, "density", -40)
+        assert editor(tab, "e.draft.tangles") == [{"attacker": "right_arm", "defender": "neck_head", "writhe": 0.38,
+                                                    "center": [0.05, 0.05], "density": -0.4}]
+        labels = [tab.text(f"#ed-{key}-value") for key in ("writhe", "c1", "c2", "density")]
+        assert labels == ["0.38", "0.05", "0.05", "-0.40"]
+
+        def solved():
+            frame = editor(tab, "e.frame && {seq: e.frame.seq, w: e.frame.tangles[0].current[0], s: e.frame.settled}")
+            return frame and frame["seq"] == editor(tab, "e.seq") and abs(frame["w"] - 0.38) < 0.03 and frame["s"]
+
+        wait_until(solved, 30, what="the server's attacker QP to reach the writhe and settle")
+        assert "settled" in tab.text("#ed-status")
+        assert editor(tab, "[e.frame.matrix.rows, e.frame.matrix.cols]") == [4, 2], "right arm × neck heat map"
+        shot = screenshot(tab, "editor-authored-hold")
+
+        # Saving under a built-in name is refused with a clear message; then the real save and rebuild.
+        tab.page.fill("#ed-display", TITLE)
+        assert tab.page.input_value("#ed-name") == NAME, "the file name follows the display name"
+        tab.page.fill("#ed-name", "rear_choke")
+        tab.page.click("#ed-save")
+        wait_until(lambda: "built-in" in tab.text("#ed-message"), 10, what="the built-in name refusal")
+        tab.page.fill("#ed-name", NAME)
+        started = time.monotonic()
+        tab.page.click("#ed-save")
+        wait_until(lambda: tab.page.locator("#ed-rebuild").is_visible(), 10, what="the rebuild progress")
+        wait_until(lambda: "now offered in new matches" in tab.text("#ed-message"), 150,
+                   what=lambda: f"the rebuild to succeed: {tab.text('#ed-message')!r} {tab.text('#ed-log')[-300:]!r}")
+        rebuild_s = time.monotonic() - started
+        print(f"save + FSM rebuild + swap: {rebuild_s:.1f} s")
+        assert tab.page.evaluate("document.getElementById('ed-progress').style.width") == "100%"
+        assert "moves offered in new matches" in tab.text("#ed-log")
+        screenshot(tab, "editor-rebuilt")
+        assert_not_blank(shot)
+        assert not tab.errors, tab.errors
+
+        # The move is offered in new matches — no restart — and a bot match completes it.
+        assert NAME in [m["name"] for m in server.get("/api/moves")["moves"]]
+        match_id = server.create_match()["id"]
+        report, offered = run_async(bot_match(server, match_id))
+        assert any(NAME in moves for moves in offered), "the FSM offered the new move"
+        assert [e["move"] for e in report.events if e["kind"] == "move_started"] == [NAME]
+        assert "lock" in report.kinds(), report.kinds()
+        assert report.result == {"winner": 0, "reason": "points", "score": [1, 0]}
+
+        old, new = run_async(catalogue_of(server, before)), run_async(catalogue_of(server, match_id))
+        assert NAME not in old and NAME in new, "a running match keeps the catalogue it was created with"
+
+        # "Play it against a bot": a new match whose bot tries the new hold on the player.
+        tab.page.locator("#ed-message button").click()  # (scrolled into view in the editor's panel)
+        joined(tab)
+        press(tab, "#hud-ready")
+        wait_until(lambda: tab.match("m.latest.phase === 'attack' && m.latest.attacker === 1 && m.latest.move"),
+                   60, what=lambda: f"the bot to attack: {tab.match('[m.latest.phase, m.latest.move]')}")
+        assert tab.match("m.latest.move") == NAME
+        assert not tab.errors, tab.errors
+
+    with LiveServer({"user_dir": tmp_path}) as restarted:  # the user FSM file is loaded at start
+        assert NAME in [m["name"] for m in restarted.get("/api/moves")["moves"]]
+
+
+pytestmark = pytest.mark.usefixtures("browser")
