@@ -9,6 +9,7 @@ Screenshots land in test-artifacts/browser/.
 from __future__ import annotations
 
 import asyncio
+import json
 import time
 from concurrent.futures import ThreadPoolExecutor
 
@@ -146,6 +147,40 @@ def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_m
 
     with LiveServer({"user_dir": tmp_path}) as restarted:  # the user FSM file is loaded at start
         assert NAME in [m["name"] for m in restarted.get("/api/moves")["moves"]]
+
+
+def test_a_saved_move_is_listed_edited_and_deleted_from_the_editor(open_page, tmp_path):  # noqa: F811
+    saved = {"format": 1, "name": "side_crank", "display_name": "Side crank", "description": "mine",
+             "start": {"relation": "left", "distance": 0.4},
+             "tangles": [{"attacker": "left_arm", "defender": "neck_head", "writhe": -0.3, "center": [0.1, -0.1],
+                          "density": 0.2}]}
+    (tmp_path / "moves").mkdir()
+    (tmp_path / "moves" / "side_crank.json").write_text(json.dumps(saved))
+    with LiveServer({"user_dir": tmp_path}) as server:
+        tab = open_page()
+        tab.page.goto(server.base_url + "/?editor=1")
+        row = tab.page.locator("#ed-library li[data-name=side_crank]")
+        wait_until(lambda: row.count() == 1, 30, what="the saved move in the list")
+        assert "Side crank" in row.inner_text()
+
+        row.get_by_role("button", name="Edit").click()
+        assert editor(tab, "e.draft") == {"start": saved["start"], "tangles": saved["tangles"]}
+        assert tab.page.input_value("#ed-relation") == "left"
+        assert tab.text("#ed-writhe-value") == "-0.30" and tab.text("#ed-c1-value") == "0.10"
+        assert tab.page.input_value("#ed-name") == "side_crank" and tab.page.is_checked("#ed-replace")
+        wait_until(lambda: editor(tab, "e.frame && e.frame.seq === e.seq"), 30, what="the edited draft solved")
+
+        delete = row.get_by_role("button", name="Delete")
+        delete.click()
+        assert row.get_by_role("button", name="Really delete?").count() == 1, "a first click only asks"
+        assert (tmp_path / "moves" / "side_crank.json").exists()
+        row.get_by_role("button", name="Really delete?").click()
+        wait_until(lambda: "no longer offered in new matches" in tab.text("#ed-message"), 150,
+                   what=lambda: f"the rebuild after the delete: {tab.text('#ed-message')!r}")
+        assert not (tmp_path / "moves" / "side_crank.json").exists()
+        assert "None yet" in tab.text("#ed-library")
+        assert "side_crank" not in [m["name"] for m in server.get("/api/moves")["moves"]]
+        assert not tab.errors, tab.errors
 
 
 pytestmark = pytest.mark.usefixtures("browser")

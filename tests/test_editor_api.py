@@ -163,7 +163,8 @@ def test_an_oversized_request_is_refused_with_too_large(server):
 
 def test_every_library_error_code_has_its_documented_status():
     assert ERROR_STATUS == {"invalid_name": 422, "builtin_move": 409, "move_exists": 409, "invalid_move": 422,
-                            "library_full": 507, "too_large": 413, "library_unavailable": 503}
+                            "library_full": 507, "too_large": 413, "library_unavailable": 503,
+                            "move_not_found": 404}
 
 
 # ---------------------------------------------------------------------------------------------- saving
@@ -206,6 +207,24 @@ def test_concurrent_saves_lose_nothing_and_never_leave_a_partial_file(server, us
     assert moves["ok_contested"].to_dict()["tangles"] == winner["tangles"]
 
 
+def test_a_user_move_can_be_deleted_but_a_built_in_one_never(server, user_dir):
+    assert save(server, a_move("ok_deleted"))[0] == 201
+    status, body = server.request("DELETE", "/api/editor/moves/ok_deleted")
+    assert status == 200 and body == {"deleted": "ok_deleted", "offered": False, "rebuild_needed": True}
+    assert "ok_deleted.json" not in user_files(user_dir)
+    assert "ok_deleted" not in server.get("/api/editor")["user"]
+    status, body = server.request("DELETE", "/api/editor/moves/ok_deleted")
+    assert status == 404 and body["detail"]["code"] == "move_not_found"
+    builtin = MOVES_DIR / "rear_choke.json"
+    digest = hashlib.sha256(builtin.read_bytes()).hexdigest()
+    status, body = server.request("DELETE", "/api/editor/moves/rear_choke")
+    assert status == 409 and body["detail"]["code"] == "builtin_move"
+    assert hashlib.sha256(builtin.read_bytes()).hexdigest() == digest
+    for bad in ("Rear_Choke", "x.json", "_hidden", "a" * 49, "a..b"):  # ("a/b" is another route: 405)
+        status, body = server.request("DELETE", f"/api/editor/moves/{bad}")
+        assert status == 422 and body["detail"]["code"] == "invalid_name", (bad, body)
+
+
 # ---------------------------------------------------------------------------------------------- rebuilds
 def test_a_failing_rebuild_is_reported_and_the_fsm_in_use_stays(tmp_path):
     # A hand-made file the builder cannot read (the API would never write one): the build must fail.
@@ -228,6 +247,14 @@ def test_a_failing_rebuild_is_reported_and_the_fsm_in_use_stays(tmp_path):
         assert [p.name for p in tmp_path.iterdir()] == ["moves"], "the rebuild's work directory is removed"
         status, missing = live.request("GET", "/api/editor/rebuild/nope")
         assert status == 404 and missing["detail"]["code"] == "job_not_found"
+
+        # The way out of a library the builder refuses: delete the move, and the next rebuild succeeds.
+        status, body = live.request("DELETE", "/api/editor/moves/broken")
+        assert status == 200 and body["deleted"] == "broken"
+        status, started = live.request("POST", "/api/editor/rebuild", {})
+        job = wait_for_job(live, started["job"]["id"])
+        assert job["state"] == "succeeded" and job["user_moves"] == [], job
+        assert sorted(job["moves"]) == sorted(m["name"] for m in before["moves"])
 
 
 def test_a_full_or_unwritable_library_refuses_with_its_code(tmp_path):

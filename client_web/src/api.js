@@ -50,6 +50,16 @@ export function saveMove(body) {
   return request('/api/editor/moves', { method: 'POST', body: JSON.stringify(body) });
 }
 
+/** The user moves saved on this server: `{moves: [move file, ...], offered}`. */
+export function userMoves() {
+  return request('/api/editor/moves');
+}
+
+/** Deletes a user move → `{deleted, offered, rebuild_needed}`; ApiError (`move_not_found`, `builtin_move`). */
+export function deleteMove(name) {
+  return request(`/api/editor/moves/${encodeURIComponent(name)}`, { method: 'DELETE' });
+}
+
 /** Starts the FSM rebuild → `{job}`; ApiError `rebuild_running` (with `detail.job`) while one runs. */
 export function startRebuild() {
   return request('/api/editor/rebuild', { method: 'POST', body: '{}' });

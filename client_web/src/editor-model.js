@@ -100,6 +100,15 @@ export function removeTangle(draft, index) {
   return { ...draft, tangles: draft.tangles.filter((_, k) => k !== index) };
 }
 
+/** A saved move (its file's fields) as a draft to edit again: placement and tangles, copied. */
+export function draftFromMove(move) {
+  return {
+    start: { relation: move.start.relation, distance: move.start.distance },
+    tangles: move.tangles.map((t) => ({ attacker: t.attacker, defender: t.defender, writhe: t.writhe,
+      center: [t.center[0], t.center[1]], density: t.density })),
+  };
+}
+
 /** The `draft` message (shared/protocol.md §10). */
 export function draftMessage(seq, draft, selected) {
   return { type: 'draft', seq, selected, move: draft };
@@ -169,6 +178,9 @@ export function rebuildText(job) {
   if (job.state === 'running') {
     return job.total ? `Rebuilding the FSM: ${job.done} of ${job.total} moves solved…` : 'Rebuilding the FSM…';
   }
-  if (job.state === 'failed') return `The FSM rebuild failed: ${job.error}. The previous FSM stays in use.`;
+  if (job.state === 'failed') {
+    const fix = job.user_moves?.length ? ' Edit or delete the move it names under “Your saved moves”.' : '';
+    return `The FSM rebuild failed: ${job.error}. The previous FSM stays in use.${fix}`;
+  }
   return `FSM rebuilt in ${job.seconds.toFixed(1)} s.`;
 }

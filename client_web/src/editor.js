@@ -4,10 +4,10 @@
 // Save stores the draft as a user move (POST /api/editor/moves), then rebuilds the FSM with its
 // progress shown; once it succeeds the move is offered in new matches. Nothing here simulates.
 
-import { getEditorInfo, getSkeleton, rebuildJob, saveMove, startRebuild } from './api.js';
+import { deleteMove, getEditorInfo, getSkeleton, rebuildJob, saveMove, startRebuild, userMoves } from './api.js';
 import { Backoff } from './backoff.js';
 import {
-  addTangle, defaultDraft, displayProblem, draftMessage, formatValue, nameFromDisplay, nameProblem, rebuildText,
+  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, formatValue, nameFromDisplay, nameProblem, rebuildText,
   removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, sliderValue,
 } from './editor-model.js';
 import { drawHeatmap } from './heatmap.js';
@@ -60,6 +60,7 @@ export class EditorView {
       this.draft = defaultDraft(info);
       this.build(skeleton);
       this.connect();
+      this.refreshLibrary();
       if (info.rebuild?.state === 'running') this.follow(info.rebuild).catch(() => {}); // someone else's: show it
     } catch (error) {
       this.message(`The editor cannot start: ${error.message}`, 'error');
@@ -321,7 +322,9 @@ export class EditorView {
       this.savedName = saved.move.display_name;
       this.savedMove = saved.move.name;
       this.message(`Saved “${this.savedName}” (${saved.move.name}). Rebuilding the FSM…`, 'info');
-      await this.rebuild();
+      this.refreshLibrary();
+      await this.rebuild(`“${this.savedName}” is now offered in new matches.`,
+        { label: 'Play it against a bot', onClick: () => this.play(this.savedMove) });
     } catch (error) {
       this.message(saveErrorText(error, name), 'error');
     } finally {
@@ -330,15 +333,14 @@ export class EditorView {
     }
   }
 
-  /** Starts the rebuild (waiting for a running one first: it would not include this move) and follows it. */
-  async rebuild() {
+  /** Starts the rebuild (waiting for a running one first: it would not include this change) and follows
+   *  it; on success says `doneText` (with an optional action button). */
+  async rebuild(doneText, action = null) {
     for (;;) {
       try {
         const { job } = await startRebuild();
         const done = await this.follow(job);
-        if (done.state === 'succeeded') {
-          this.message(`“${this.savedName}” is now offered in new matches.`, 'ok', { label: 'Play it against a bot', onClick: () => this.play(this.savedMove) });
-        }
+        if (done.state === 'succeeded') this.message(doneText, 'ok', action);
         return;
       } catch (error) {
         if (error.code !== 'rebuild_running' || !error.detail?.job) throw error;
@@ -346,6 +348,69 @@ export class EditorView {
         await this.follow(error.detail.job);
       }
     }
+  }
+
+  // ------------------------------------------------------------------ the user's saved moves
+  /** Lists the user moves, each with Edit (load it into the draft) and Delete (then rebuild). */
+  async refreshLibrary() {
+    let moves;
+    try {
+      ({ moves } = await userMoves());
+    } catch (error) {
+      $('ed-library').replaceChildren(listNote(`The saved moves cannot be listed: ${error.message}`));
+      return;
+    }
+    if (this.stopped) return;
+    const rows = moves.map((move) => {
+      const li = document.createElement('li');
+      li.dataset.name = move.name;
+      const name = document.createElement('span');
+      name.className = 'name small';
+      name.textContent = `${move.display_name} `;
+      const file = document.createElement('span');
+      file.className = 'muted';
+      file.textContent = `(${move.name})`;
+      name.append(file);
+      li.append(name, button('Edit', 'load it into the editor (saving then overwrites it)', () => this.edit(move)),
+        this.deleteButton(move));
+      return li;
+    });
+    $('ed-library').replaceChildren(...(rows.length ? rows : [listNote('None yet: save a hold and it shows up here.')]));
+  }
+
+  edit(move) {
+    this.selected = 0;
+    this.update(draftFromMove(move), true);
+    $('ed-display').value = move.display_name;
+    $('ed-name').value = move.name;
+    $('ed-name').dataset.touched = '1';
+    $('ed-description').value = move.description ?? '';
+    $('ed-replace').checked = true;
+    this.message(`Editing “${move.display_name}”: saving overwrites it.`, 'info');
+  }
+
+  /** Delete asks once more on the button itself (no browser dialog), then deletes and rebuilds. */
+  deleteButton(move) {
+    const b = button('Delete', 'remove it from the library and the FSM', async () => {
+      if (!b.dataset.armed) {
+        b.dataset.armed = '1';
+        b.textContent = 'Really delete?';
+        setTimeout(() => { delete b.dataset.armed; b.textContent = 'Delete'; }, 4000);
+        return;
+      }
+      b.disabled = true;
+      try {
+        await deleteMove(move.name);
+        this.refreshLibrary();
+        this.message(`Deleted “${move.display_name}”. Rebuilding the FSM…`, 'info');
+        await this.rebuild(`“${move.display_name}” is no longer offered in new matches.`);
+      } catch (error) {
+        this.message(`“${move.display_name}” was not deleted: ${error.message}`, 'error');
+        b.disabled = false;
+      }
+    });
+    b.classList.add('ed-delete');
+    return b;
   }
 
   /** Shows a job's progress and log until it is over; the finished job. */
@@ -396,6 +461,19 @@ export class EditorView {
     $('ed-message').hidden = true;
     $('ed-rebuild').hidden = true;
   }
+}
+
+function button(label, title, onClick) {
+  const b = document.createElement('button');
+  Object.assign(b, { type: 'button', className: 'ghost small-button', textContent: label, title, onclick: onClick });
+  return b;
+}
+
+function listNote(text) {
+  const li = document.createElement('li');
+  li.className = 'small muted';
+  li.textContent = text;
+  return li;
 }
 
 function option(value, text) {

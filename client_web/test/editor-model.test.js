@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import {
-  addTangle, defaultDraft, displayProblem, draftMessage, heatColor, nameFromDisplay, nameProblem, rebuildText,
+  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, heatColor, nameFromDisplay, nameProblem, rebuildText,
   removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, writheLimit,
 } from '../src/editor-model.js';
 import { parseLink } from '../src/links.js';
@@ -93,11 +93,27 @@ describe('messages and saving', () => {
   it('describes rebuild jobs', () => {
     expect(rebuildText({ state: 'running', done: 3, total: 13 })).toMatch(/3 of 13/);
     expect(rebuildText({ state: 'failed', error: 'boom' })).toMatch(/boom.*previous FSM/);
+    expect(rebuildText({ state: 'failed', error: 'boom' })).not.toMatch(/saved moves/);
+    expect(rebuildText({ state: 'failed', error: 'boom', user_moves: ['mine'] })).toMatch(/delete the move.*saved moves/);
     expect(rebuildText({ state: 'succeeded', seconds: 15.2 })).toMatch(/15\.2 s/);
   });
 
   it('opens the editor at /?editor=1', () => {
     expect(parseLink('?editor=1')).toEqual({ kind: 'editor' });
     expect(parseLink('?editor=0')).toEqual({ kind: 'lobby' });
+  });
+});
+
+describe('draftFromMove', () => {
+  it('copies a saved move\'s placement and tangles, so editing the draft leaves the move alone', () => {
+    const move = { name: 'mine', display_name: 'Mine', start: { relation: 'left', distance: 0.4 },
+      tangles: [{ attacker: 'left_arm', defender: 'torso', writhe: -0.3, center: [0.1, -0.2], density: 0.5 }] };
+    const draft = draftFromMove(move);
+    expect(draft).toEqual({ start: move.start, tangles: move.tangles });
+    draft.tangles[0].center[0] = 0.4;
+    draft.start.distance = 0.8;
+    expect(move.tangles[0].center[0]).toBe(0.1);
+    expect(move.start.distance).toBe(0.4);
+    expect(Object.keys(draft)).toEqual(['start', 'tangles']);
   });
 });

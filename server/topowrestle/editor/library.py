@@ -42,6 +42,7 @@ ERROR_STATUS = {
     "library_full": 507,  # max_user_moves reached
     "too_large": 413,  # the request body is larger than MAX_BODY_BYTES
     "library_unavailable": 503,  # the user library directory cannot be written (permissions, disk full)
+    "move_not_found": 404,  # no user move of that name (to delete)
 }
 #: Largest save request: a six-tangle move with a full description is under 2 KiB.
 MAX_BODY_BYTES = 16384
@@ -167,6 +168,25 @@ class MoveLibrary:
                 raise LibraryError("library_unavailable", f"the user move library cannot be written: "
                                                           f"{exc.strerror or exc}") from None
         return move
+
+
+    def delete(self, name: object) -> str:
+        """Remove the user move ``name`` (its name); built-in moves are never removed.
+
+        Raises ``LibraryError``: invalid_name, builtin_move, move_not_found, library_unavailable. The FSM
+        in use still offers the move until the next rebuild."""
+        name = check_name(name)
+        if name in self.builtin_names():
+            raise LibraryError("builtin_move", f"{name!r} is a built-in move: only user moves can be deleted")
+        with self._lock:
+            try:
+                (self.user_dir / f"{name}.json").unlink()
+            except FileNotFoundError:
+                raise LibraryError("move_not_found", f"there is no user move {name!r}") from None
+            except OSError as exc:
+                raise LibraryError("library_unavailable", f"the user move library cannot be written: "
+                                                          f"{exc.strerror or exc}") from None
+        return name
 
 
 def _write_atomically(target: Path, text: str) -> None:

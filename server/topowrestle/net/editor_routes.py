@@ -85,6 +85,14 @@ def add_editor_routes(app: FastAPI, game: GameServer) -> None:
             raise _refuse(exc.status, exc.code, exc.message) from None
         return {"move": move.to_dict(), "offered": move.name in offered(), "rebuild_needed": True}
 
+    @app.delete("/api/editor/moves/{name}")
+    async def delete_move(name: str) -> dict:
+        try:
+            deleted = await asyncio.to_thread(library.delete, name)
+        except LibraryError as exc:
+            raise _refuse(exc.status, exc.code, exc.message) from None
+        return {"deleted": deleted, "offered": deleted in offered(), "rebuild_needed": True}
+
     @app.post("/api/editor/rebuild", status_code=202)
     async def start_rebuild() -> dict:
         try:
