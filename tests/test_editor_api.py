@@ -148,6 +148,7 @@ def test_non_finite_numbers_are_refused(server, user_dir, literal):
 
 @pytest.mark.parametrize("data, says", [
     (b"{not json", "must be JSON"), (b"[1, 2]", '{"move"'), (b'{"mov": {}}', '{"move"'),
+    (b'{"move": ' + b"[" * 4000 + b"]" * 4000 + b"}", "must be JSON"),  # nested past Python's recursion limit
     (json.dumps({"move": a_move(), "replace": "yes"}).encode(), "replace must be true or false"),
     (json.dumps({"move": a_move(), "force": True}).encode(), "no field 'force'"),
 ])

@@ -40,7 +40,7 @@ async def _save_body(request: Request) -> tuple[object, bool]:
         raise LibraryError("too_large", f"a save request is at most {MAX_BODY_BYTES} bytes, got {len(raw)}")
     try:
         body = json.loads(raw)
-    except (ValueError, UnicodeDecodeError):
+    except (ValueError, UnicodeDecodeError, RecursionError):  # (RecursionError: nested a thousand deep)
         raise LibraryError("invalid_move", "the request body must be JSON: {\"move\": {...}}") from None
     if not isinstance(body, dict) or "move" not in body:
         raise LibraryError("invalid_move", "the request body must be {\"move\": {...}, \"replace\": false}")
