@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import shutil
 
+import numpy as np
 import pytest
 
 from topowrestle.body import DEFAULT_SKELETON_PATH, load_skeleton
@@ -84,3 +85,61 @@ def test_a_bot_with_prefer_aims_for_that_move_only():
     picked = Brain(0, welcome, prefer="mine").on_snapshot({**snapshot, "moves": ["rear_choke", "mine"]}, None)
     assert picked == [("pick", {"move": "mine"})]
     assert Brain(0, welcome).on_snapshot(snapshot, None) == [("pick", {"move": "rear_choke"})]
+
+
+#: From the front, the left arm round the defender's torso: solving it also crosses the attacker's arms
+#: with the defender's (incidental tangles), which releasing the one designed tangle leaves in place.
+FRONT_ARM_WRAP = {"name": "front_arm_wrap", "display_name": "Front arm wrap",
+                  "start": {"relation": "front", "distance": 0.35},
+                  "tangles": [{"attacker": "left_arm", "defender": "torso", "writhe": 0.3, "center": [0.0, 0.0],
+                               "density": 0.0}]}
+
+
+def built_beside(tmp_path, builtin_move: str, user_move: dict):
+    """The FSM of one built-in move and one user move (as saved by the editor); and the build's lines."""
+    builtin = tmp_path / "builtin"
+    builtin.mkdir()
+    shutil.copy(MOVES_DIR / f"{builtin_move}.json", builtin)
+    library = MoveLibrary(load_skeleton(), tmp_path / "user" / "moves", builtin_dir=builtin)
+    library.save(user_move)
+    lines: list[str] = []
+    doc = build_fsm(DEFAULT_SKELETON_PATH, [builtin, library.user_dir], jobs=2, progress=lines.append)
+    return load_fsm(write_fsm(doc, tmp_path / "fsm.json"), moves_dir=[builtin, library.user_dir]), lines
+
+
+def test_a_hold_that_also_wraps_the_defenders_arms_still_builds_within_the_half_rule(tmp_path):
+    fsm, _ = built_beside(tmp_path, "front_bear_hug", FRONT_ARM_WRAP)
+    assert set(fsm.move_names) == {"front_bear_hug", "front_arm_wrap"}
+    # The untangling into the untangled state released the incidental tangles too: transit states
+    # lead there, and every edge of the move obeys the rule between the stored lists.
+    edges = [e for e in fsm.edges if e["move"] == "front_arm_wrap" and e["kind"] == "attack"]
+    transit = [n for n in fsm.nodes.values() if n["kind"] == "transit" and n.get("move") == "front_arm_wrap"]
+    assert transit and edges
+    lists = {nid: np.array(node["tangle_list"]) for nid, node in fsm.nodes.items()}
+    assert max(np.abs(lists[e["from"]] - lists[e["to"]]).max() for e in edges) < 0.5
+    start = next(n["id"] for n in fsm.nodes.values() if n["kind"] == "untangled" and n["relation"] == "front")
+    goal = next(n["id"] for n in fsm.nodes.values() if "front_arm_wrap" in n.get("designed_for", ()))
+    seen, frontier = {start}, [start]
+    while frontier:
+        frontier = [e["to"] for e in edges if e["from"] in frontier and e["to"] not in seen]
+        seen.update(frontier)
+    assert goal in seen, "the designed state is reachable from the untangled one"
+
+
+#: From behind: the right arm hooks the defender's right arm, the left arm wraps the torso — the latter
+#: is also a state of rear_bear_hug, which the FSM would merge with a posture of that move's.
+REAR_HOOK = {"name": "rear_hook", "display_name": "Rear hook", "start": {"relation": "behind", "distance": 0.3},
+             "tangles": [{"attacker": "right_arm", "defender": "right_arm", "writhe": 0.3, "center": [0.0, 0.0],
+                          "density": 0.0},
+                         {"attacker": "left_arm", "defender": "torso", "writhe": -0.25, "center": [0.0, 0.0],
+                          "density": 0.0}]}
+
+
+def test_a_hold_whose_states_break_the_rule_once_merged_is_planned_again_on_its_own(tmp_path):
+    fsm, lines = built_beside(tmp_path, "rear_bear_hug", REAR_HOOK)
+    assert any("planning again" in line and "rear_hook" in line for line in lines), lines
+    lists = {nid: np.array(node["tangle_list"]) for nid, node in fsm.nodes.items()}
+    assert max(np.abs(lists[e["from"]] - lists[e["to"]]).max() for e in fsm.edges if e["kind"] == "attack") < 0.5
+    # planned again, its tangled states are its own; the untangled state is still shared
+    shared = [n for n in fsm.nodes.values() if {"rear_hook", "rear_bear_hug"} <= set(n["members"])]
+    assert [n["kind"] for n in shared] == ["untangled"]

@@ -90,23 +90,23 @@ class Edge:
     distance: float
 
 
-def _solve(work: tuple[str, str, str]) -> MovePlan:
-    """Worker: plan one move from (skeleton path, move file, move name); top level so it pickles."""
-    skeleton_path, move_path, _ = work
+def _solve(work: tuple[str, str, str, bool]) -> MovePlan:
+    """Worker: plan one move from (skeleton path, move file, move name, careful); top level so it pickles."""
+    skeleton_path, move_path, _, careful = work
     skeleton = load_skeleton(skeleton_path)
     move = load_move(Path(move_path), skeleton)
     S = incidence_matrix(skeleton_routes(skeleton), skeleton.n_segments)
     t0 = time.perf_counter()
-    plan = plan_move(skeleton, move, S)
+    plan = plan_move(skeleton, move, S, careful=careful)
     plan.seconds = time.perf_counter() - t0
     return plan
 
 
 def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: int,
-             progress: Progress) -> list[MovePlan]:
+             progress: Progress, careful: bool = False) -> list[MovePlan]:
     """Plan every move, ``jobs`` processes at a time; results in ``names`` order (deterministic)."""
     files = move_files(moves_dir)
-    work = [(str(skeleton_path), str(files[name]), name) for name in names]
+    work = [(str(skeleton_path), str(files[name]), name, careful) for name in names]
     if jobs <= 1:
         plans = []
         for k, item in enumerate(work, start=1):
@@ -157,7 +157,8 @@ class Graph:
         for key in lattice:
             state = plan.states[key]
             labels = tuple(sorted(tangle_label(move, i) for i in key.subset))
-            node = self._merge_target(rel, labels, state.L, plan.move)
+            # A careful plan (build_fsm's second try) shares only the untangled state.
+            node = None if plan.careful and labels else self._merge_target(rel, labels, state.L, plan.move)
             if node is None:
                 name = f"{rel}:{'+'.join(labels) if labels else 'untangled'}"
                 node = Node(self._new_id(name), rel, "untangled" if not labels else "intermediate", labels, state)
@@ -198,6 +199,10 @@ class Graph:
         self.edges.setdefault((source, target, move), Edge(source, target, move, kind, tuple(targets), d))
 
     # ------------------------------------------------------------------ step 3: checks
+    def rule_breakers(self) -> set[str]:
+        """The moves with an attack edge that breaks the 0.5 rule."""
+        return {e.move for e in self.edges.values() if e.kind == "attack" and e.distance >= THRESHOLD}
+
     def check(self) -> None:
         """Every attack edge obeys the 0.5 rule; every move's designed node is reachable from untangled."""
         bad = [e for e in self.edges.values() if e.kind == "attack" and e.distance >= THRESHOLD]
@@ -244,6 +249,14 @@ class Graph:
         return out[0].targets if out else tuple(range(len(self.moves[move].tangles)))
 
 
+def _graph(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], plans: list[MovePlan]) -> Graph:
+    """The merged states and edges of ``plans`` (steps 2–3), not yet checked."""
+    graph = Graph(skeleton, moves, counters)
+    for plan in plans:
+        graph.add_plan(plan)
+    return graph
+
+
 def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress: Progress = print) -> dict:
     """Build the FSM document (``store`` format) from the skeleton and move files. Deterministic.
 
@@ -263,9 +276,13 @@ def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress
     counters = counter_flags(moves_dir, moves)
     progress(f"building the FSM from {len(moves)} moves ({len(counters)} counters), {jobs} job(s)")
     plans = plan_all(skeleton_path, moves_dir, sorted(moves), jobs, progress)
-    graph = Graph(skeleton, moves, counters)
-    for plan in plans:
-        graph.add_plan(plan)
+    graph = _graph(skeleton, moves, counters, plans)
+    retune = sorted(graph.rule_breakers())
+    if retune:  # once more for those, with a margin into the merged untangled state (plan_move, careful)
+        progress(f"  planning again with transit states into the untangled state: {', '.join(retune)}")
+        again = {p.move: p for p in plan_all(skeleton_path, moves_dir, retune, jobs, lambda _: None, careful=True)}
+        plans = [again.get(p.move, p) for p in plans]
+        graph = _graph(skeleton, moves, counters, plans)
     graph.check()
     graph.add_counters()
     doc = document(skeleton, moves, counters, graph, source_hashes(skeleton_path, moves_dir))

@@ -28,7 +28,7 @@ import numpy as np
 from topowrestle.body import Skeleton
 from topowrestle.control.moves import Move
 from topowrestle.fsm.routes import tangle_list
-from topowrestle.fsm.solve import Posture, solve_designed, start_posture, untangle
+from topowrestle.fsm.solve import RELEASE_TICKS, UNTANGLE_TICKS, Posture, solve_designed, start_posture, untangle
 
 #: The paper's rule (§4.3): states connect when every route-pair writhe differs by less than this.
 THRESHOLD = 0.5
@@ -70,6 +70,7 @@ class MovePlan:
     states: dict[StateKey, PlannedState] = field(default_factory=dict)
     steps: list[tuple[StateKey, StateKey]] = field(default_factory=list)
     seconds: float = 0.0
+    careful: bool = False  # planned by the second try (plan_move): its tangled states stay its own
 
 
 def linf(a: np.ndarray, b: np.ndarray) -> float:
@@ -93,11 +94,15 @@ def transit_indices(sequence: np.ndarray, step: float = TRANSIT_STEP) -> list[in
     return chosen
 
 
-def plan_move(skeleton: Skeleton, move: Move, S: np.ndarray) -> MovePlan:
-    """Solve every state of ``move`` (designed, subsets by untangling, transit states). Deterministic."""
+def plan_move(skeleton: Skeleton, move: Move, S: np.ndarray, careful: bool = False) -> MovePlan:
+    """Solve every state of ``move`` (designed, subsets by untangling, transit states). Deterministic.
+
+    ``careful``: the second try for a move whose plan broke the 0.5 rule once merged (``build_fsm``):
+    steps into the untangled state keep a margin below 0.5 (see ``_add_step``), and its tangled states
+    are not merged with other moves' (a merged node keeps another move's posture, up to 0.5 away)."""
     K = len(move.tangles)
     full: Subset = tuple(range(K))
-    plan = MovePlan(move.name)
+    plan = MovePlan(move.name, careful=careful)
 
     def add(key: StateKey, posture: Posture) -> PlannedState:
         state = PlannedState(key, posture, tangle_list(posture.T, S))
@@ -110,12 +115,13 @@ def plan_move(skeleton: Skeleton, move: Move, S: np.ndarray) -> MovePlan:
         for subset in itertools.combinations(full, size):
             # Every step into this subset (all shortest paths, §4.3); the first one solves the subset.
             for order, removed in enumerate(sorted(set(full) - set(subset))):
-                _add_step(skeleton, move, S, plan, subset, removed, solves=order == 0 and size > 0, empty=empty)
+                _add_step(skeleton, move, S, plan, subset, removed, solves=order == 0 and size > 0, empty=empty,
+                          careful=careful)
     return plan
 
 
 def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, subset: Subset, removed: int,
-              solves: bool, empty: PlannedState) -> None:
+              solves: bool, empty: PlannedState, careful: bool = False) -> None:
     """Join ``subset`` ∪ {removed} (solved) to ``subset``: directly when the 0.5 rule holds, else through
     transit states taken from untangling ``removed`` in IK mode. With ``solves`` the untangling's final
     posture becomes the subset's state; otherwise the subset is already solved (or is the start
@@ -124,22 +130,37 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
     upper = tuple(sorted((*subset, removed)))
     parent = plan.states[StateKey(upper)]
     child = None if solves else plan.states[StateKey(subset)] if subset else empty
-    if child is not None and linf(parent.L, child.L) < THRESHOLD:
+    # ``careful``: into the untangled state with a margin. That state merges with the other moves'
+    # untangled states of its relation and the FSM keeps the first one's posture, so a direct step just
+    # under 0.5 from this move's own start can break the rule from the merged node (a transit bridges it).
+    direct = TRANSIT_STEP if careful and not subset else THRESHOLD
+    if child is not None and linf(parent.L, child.L) < direct:
         plan.steps.append((child.key, parent.key))
         return
     keep = tuple(move.tangles[k] for k in subset)
-    final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S)
-    if child is None:
-        child = PlannedState(StateKey(subset), final, tangle_list(final.T, S))
-        sequence, points = np.vstack([parent.L, lists]), [parent.posture, *postures]
-    else:
-        sequence, points = np.vstack([parent.L, lists, child.L]), [parent.posture, *postures, child.posture]
-    try:
-        transits = transit_indices(sequence)
-    except BuildError:
-        if solves:
-            raise
-        return
+    for release_all in (False, True):
+        final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S,
+                                          ticks=RELEASE_TICKS if release_all else UNTANGLE_TICKS,
+                                          release_all=release_all)
+        if child is None:
+            child = PlannedState(StateKey(subset), final, tangle_list(final.T, S))
+            sequence, points = np.vstack([parent.L, lists]), [parent.posture, *postures]
+        else:
+            sequence, points = np.vstack([parent.L, lists, child.L]), [parent.posture, *postures, child.posture]
+        try:
+            transits = transit_indices(sequence)
+        except BuildError:
+            if solves:
+                raise
+            return
+        # The walk may end far from the state it must reach (the untangled start): its last leg is
+        # checked here. Into the untangled state, untangle once more releasing every incidental tangle
+        # (``untangle``'s release_all); a step that still cannot reach it is left out (another shortest
+        # path may; the FSM's reachability check says if none does).
+        if solves or linf(sequence[-1], sequence[transits[-1] if transits else 0]) < THRESHOLD:
+            break
+        if subset or release_all:
+            return
     if solves:
         plan.states[child.key] = child
     chain = [parent.key]

@@ -30,6 +30,8 @@ from topowrestle.fsm.routes import tangle_list
 DESIGNED_TICKS = 240
 #: Ticks to untangle one tangle: the held writhe reaches 0 within ~1.2 s, the rest lets the limb settle.
 UNTANGLE_TICKS = 120
+#: Ticks of a ``release_all`` untangling: several pairs ramp down together, then the limbs settle.
+RELEASE_TICKS = 240
 DT = 1.0 / 60.0
 
 
@@ -62,23 +64,54 @@ def solve_designed(skeleton: Skeleton, move: Move, ticks: int = DESIGNED_TICKS) 
     return Posture.of(duel)
 
 
+#: A chain pair the move does not design but whose writhe is above this in a posture counts as tangled
+#: by the way (e.g. the attacker's arms crossing the defender's arms in front of it): ``release_all``.
+INCIDENTAL_WRITHE = 0.05
+
+
+def incidental_tangles(skeleton: Skeleton, move: Move, T: np.ndarray) -> tuple[Tangle, ...]:
+    """The chain pairs (attacker chain, defender chain) not among ``move``'s tangles whose writhe in T
+    (n_segments, n_segments; rows the attacker's) exceeds ``INCIDENTAL_WRITHE``, as tangles with goal 0."""
+    designed = {(t.attacker_chain, t.defender_chain) for t in move.tangles}
+    found = []
+    for a in skeleton.chains:
+        for d in skeleton.chains:
+            index, _ = skeleton.chain_pair_index(a, d)
+            if (a, d) not in designed and abs(float(T.reshape(-1)[index].sum())) > INCIDENTAL_WRITHE:
+                found.append(Tangle(a, d, 0.0, (0.0, 0.0), 0.0))
+    return tuple(found)
+
+
 def untangle(skeleton: Skeleton, move: Move, start: Posture, keep: tuple[Tangle, ...], remove: Tangle,
-             S: np.ndarray, ticks: int = UNTANGLE_TICKS) -> tuple[Posture, np.ndarray, list[Posture]]:
+             S: np.ndarray, ticks: int = UNTANGLE_TICKS, release_all: bool = False,
+             ) -> tuple[Posture, np.ndarray, list[Posture]]:
     """Undo ``remove`` from ``start`` in IK mode while ``keep`` hold their writhe.
+
+    ``release_all`` (ours; the step into the untangled state, ``keep`` empty): a designed posture often
+    tangles other chain pairs by the way — arms wrapped round the defender's arms — and releasing the
+    move's own tangle alone leaves them wrapped, far (in route writhes) from the untangled start. Then
+    every incidental pair is lowered to 0 together with ``remove`` and all are held there to the end,
+    also after the Duel's escape rule has ended the "attack" (which would let the limbs drift back).
 
     ``S`` is the route incidence matrix. Returns the final posture, the tangle list after every tick
     (ticks, n_routes²) and the posture after every tick (for transit states).
     """
     duel = Duel(skeleton, start.q_att, start.q_def, dt=DT)
+    released = (remove, *incidental_tangles(skeleton, move, start.T)) if release_all else (remove,)
+    tracked = (*keep, *released)
     duel.set_roles(0, move)
-    duel.track((*keep, remove))
+    duel.track(tracked)
     duel.set_ik_mode(True)
-    held = dict(duel.wrestlers[0].ik_writhes)  # kept tangles: their writhe now; the removed one ramps to 0
+    held = dict(duel.wrestlers[0].ik_writhes)  # kept tangles: their writhe now; the released ones ramp to 0
     step = WRITHE_RATE * DT
     lists, postures = np.empty((ticks, S.shape[0] ** 2)), []
     for k in range(ticks):
-        w = held[remove]
-        held[remove] = w - float(np.clip(w, -step, step))
+        for tangle in released:
+            w = held[tangle]
+            held[tangle] = w - float(np.clip(w, -step, step))
+        if duel.move is None and release_all:  # the escape rule ended the attack: keep holding at 0
+            duel.set_roles(0, move)
+            duel.track(tracked)
         if duel.move is not None:  # the Duel ends the attack ("escaped") once the last tangle is gone
             duel.set_ik_mode(True, held)
         duel.tick()
