@@ -110,8 +110,8 @@ def built_beside(tmp_path, builtin_move: str, user_move: dict):
 def test_a_hold_that_also_wraps_the_defenders_arms_still_builds_within_the_half_rule(tmp_path):
     fsm, _ = built_beside(tmp_path, "front_bear_hug", FRONT_ARM_WRAP)
     assert set(fsm.move_names) == {"front_bear_hug", "front_arm_wrap"}
-    # The untangling into the untangled state released the incidental tangles too: transit states
-    # lead there, and every edge of the move obeys the rule between the stored lists.
+    # The step from the untangled state is the attack's own approach: transit states along it, and
+    # every edge of the move obeys the rule between the stored lists.
     edges = [e for e in fsm.edges if e["move"] == "front_arm_wrap" and e["kind"] == "attack"]
     transit = [n for n in fsm.nodes.values() if n["kind"] == "transit" and n.get("move") == "front_arm_wrap"]
     assert transit and edges

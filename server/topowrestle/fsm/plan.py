@@ -28,7 +28,7 @@ import numpy as np
 from topowrestle.body import Skeleton
 from topowrestle.control.moves import Move
 from topowrestle.fsm.routes import tangle_list
-from topowrestle.fsm.solve import RELEASE_TICKS, UNTANGLE_TICKS, Posture, solve_designed, start_posture, untangle
+from topowrestle.fsm.solve import RELEASE_TICKS, Posture, approach, solve_designed, start_posture, untangle
 
 #: The paper's rule (§4.3): states connect when every route-pair writhe differs by less than this.
 THRESHOLD = 0.5
@@ -138,10 +138,17 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
         plan.steps.append((child.key, parent.key))
         return
     keep = tuple(move.tangles[k] for k in subset)
-    for release_all in (False, True):
-        final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S,
-                                          ticks=RELEASE_TICKS if release_all else UNTANGLE_TICKS,
-                                          release_all=release_all)
+    for fallback in (False, True):
+        if not fallback:
+            final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S)
+        elif len(upper) == 1:
+            # One tangle from the untangled start: the attack's own approach (what a match's attacker
+            # does), walked backwards so that the chain runs from the parent as everywhere else.
+            lists, postures = approach(skeleton, move, child.posture, (move.tangles[removed],), S)
+            lists, postures = lists[::-1], postures[::-1]
+        else:
+            final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S,
+                                              ticks=RELEASE_TICKS, release_all=True)
         if child is None:
             child = PlannedState(StateKey(subset), final, tangle_list(final.T, S))
             sequence, points = np.vstack([parent.L, lists]), [parent.posture, *postures]
@@ -153,13 +160,15 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
             if solves:
                 raise
             return
-        # The walk may end far from the state it must reach (the untangled start): its last leg is
-        # checked here. Into the untangled state, untangle once more releasing every incidental tangle
-        # (``untangle``'s release_all); a step that still cannot reach it is left out (another shortest
-        # path may; the FSM's reachability check says if none does).
+        # The walk may end far from the state it must reach (the untangled start: releasing the move's
+        # tangle can leave limbs it crossed by the way still crossed): its last leg is checked here.
+        # Into the untangled state there is a second walk — from a one-tangle state the attack's own
+        # approach, else an untangling that releases every incidental tangle (``untangle``'s
+        # release_all); a step that still cannot reach it is left out (another shortest path may; the
+        # FSM's reachability check says if none does).
         if solves or linf(sequence[-1], sequence[transits[-1] if transits else 0]) < THRESHOLD:
             break
-        if subset or release_all:
+        if subset or fallback:
             return
     if solves:
         plan.states[child.key] = child

@@ -82,6 +82,22 @@ def incidental_tangles(skeleton: Skeleton, move: Move, T: np.ndarray) -> tuple[T
     return tuple(found)
 
 
+def approach(skeleton: Skeleton, move: Move, start: Posture, tangles: tuple[Tangle, ...], S: np.ndarray,
+             ticks: int = DESIGNED_TICKS) -> tuple[np.ndarray, list[Posture]]:
+    """The attack itself from ``start``: the attacker's QP tracking ``tangles`` (all of ``move``'s: the
+    very walk of ``solve_designed``) against an idle defender. The tangle list (ticks, n_routes²) and
+    the posture after every tick."""
+    duel = Duel(skeleton, start.q_att, start.q_def, dt=DT)
+    duel.set_roles(0, move)
+    duel.track(tangles)
+    lists, postures = np.empty((ticks, S.shape[0] ** 2)), []
+    for k in range(ticks):
+        duel.tick()
+        postures.append(Posture.of(duel))
+        lists[k] = tangle_list(postures[-1].T, S)
+    return lists, postures
+
+
 def untangle(skeleton: Skeleton, move: Move, start: Posture, keep: tuple[Tangle, ...], remove: Tangle,
              S: np.ndarray, ticks: int = UNTANGLE_TICKS, release_all: bool = False,
              ) -> tuple[Posture, np.ndarray, list[Posture]]:
