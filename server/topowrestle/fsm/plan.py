@@ -28,7 +28,15 @@ import numpy as np
 from topowrestle.body import Skeleton
 from topowrestle.control.moves import Move
 from topowrestle.fsm.routes import tangle_list
-from topowrestle.fsm.solve import RELEASE_TICKS, Posture, approach, solve_designed, start_posture, untangle
+from topowrestle.fsm.solve import (
+    RELEASE_TICKS,
+    UNTANGLE_TICKS,
+    Posture,
+    approach,
+    solve_designed,
+    start_posture,
+    untangle,
+)
 
 #: The paper's rule (§4.3): states connect when every route-pair writhe differs by less than this.
 THRESHOLD = 0.5
@@ -138,17 +146,24 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
         plan.steps.append((child.key, parent.key))
         return
     keep = tuple(move.tangles[k] for k in subset)
-    for fallback in (False, True):
-        if not fallback:
-            final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S)
-        elif len(upper) == 1:
-            # One tangle from the untangled start: the attack's own approach (what a match's attacker
-            # does), walked backwards so that the chain runs from the parent as everywhere else.
-            lists, postures = approach(skeleton, move, child.posture, (move.tangles[removed],), S)
-            lists, postures = lists[::-1], postures[::-1]
-        else:
-            final, lists, postures = untangle(skeleton, move, parent.posture, keep, move.tangles[removed], S,
-                                              ticks=RELEASE_TICKS, release_all=True)
+    remove = move.tangles[removed]
+
+    def untangling(release_all: bool = False):
+        ticks = RELEASE_TICKS if release_all else UNTANGLE_TICKS
+        return untangle(skeleton, move, parent.posture, keep, remove, S, ticks=ticks, release_all=release_all)
+
+    def attack_approach():
+        # The attack itself from the untangled start toward this tangle (what a match's attacker does
+        # on this edge), walked backwards so that the chain runs from the parent as everywhere else.
+        lists, postures = approach(skeleton, move, child.posture, (remove,), S)
+        return postures[0], lists[::-1], postures[::-1]
+
+    # Into the untangled state, releasing the tangle can leave limbs it crossed by the way still
+    # crossed, so the walk ends far from the start: then the attack's own approach, or an untangling
+    # that releases every incidental tangle too (``untangle``'s release_all), may bridge it.
+    walks = [untangling] if solves or subset else [untangling, attack_approach, lambda: untangling(True)]
+    for walk in walks:
+        final, lists, postures = walk()
         if child is None:
             child = PlannedState(StateKey(subset), final, tangle_list(final.T, S))
             sequence, points = np.vstack([parent.L, lists]), [parent.posture, *postures]
@@ -159,17 +174,13 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
         except BuildError:
             if solves:
                 raise
-            return
-        # The walk may end far from the state it must reach (the untangled start: releasing the move's
-        # tangle can leave limbs it crossed by the way still crossed): its last leg is checked here.
-        # Into the untangled state there is a second walk — from a one-tangle state the attack's own
-        # approach, else an untangling that releases every incidental tangle (``untangle``'s
-        # release_all); a step that still cannot reach it is left out (another shortest path may; the
-        # FSM's reachability check says if none does).
+            continue
+        # the walk's last leg, to the state it must reach
         if solves or linf(sequence[-1], sequence[transits[-1] if transits else 0]) < THRESHOLD:
             break
-        if subset or fallback:
-            return
+    else:
+        return  # no walk reaches the subset: this step is left out (another shortest path may lead there;
+        # the FSM's reachability check says if none does)
     if solves:
         plan.states[child.key] = child
     chain = [parent.key]
