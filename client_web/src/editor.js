@@ -6,6 +6,7 @@
 
 import { deleteMove, getEditorInfo, getSkeleton, rebuildJob, saveMove, startRebuild, userMoves } from './api.js';
 import { Backoff } from './backoff.js';
+import { button, listItem } from './dom.js';
 import {
   addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, formatValue, nameFromDisplay, nameProblem, rebuildText,
   removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, sliderValue,
@@ -357,7 +358,7 @@ export class EditorView {
     try {
       ({ moves } = await userMoves());
     } catch (error) {
-      $('ed-library').replaceChildren(listNote(`The saved moves cannot be listed: ${error.message}`));
+      $('ed-library').replaceChildren(listItem(`The saved moves cannot be listed: ${error.message}`, 'small muted'));
       return;
     }
     if (this.stopped) return;
@@ -371,11 +372,11 @@ export class EditorView {
       file.className = 'muted';
       file.textContent = `(${move.name})`;
       name.append(file);
-      li.append(name, button('Edit', 'load it into the editor (saving then overwrites it)', () => this.edit(move)),
+      li.append(name, button('Edit', () => this.edit(move), 'ghost small-button', 'load it into the editor (saving then overwrites it)'),
         this.deleteButton(move));
       return li;
     });
-    $('ed-library').replaceChildren(...(rows.length ? rows : [listNote('None yet: save a hold and it shows up here.')]));
+    $('ed-library').replaceChildren(...(rows.length ? rows : [listItem('None yet: save a hold and it shows up here.', 'small muted')]));
   }
 
   edit(move) {
@@ -391,7 +392,7 @@ export class EditorView {
 
   /** Delete asks once more on the button itself (no browser dialog), then deletes and rebuilds. */
   deleteButton(move) {
-    const b = button('Delete', 'remove it from the library and the FSM', async () => {
+    const b = button('Delete', async () => {
       if (!b.dataset.armed) {
         b.dataset.armed = '1';
         b.textContent = 'Really delete?';
@@ -408,8 +409,7 @@ export class EditorView {
         this.message(`“${move.display_name}” was not deleted: ${error.message}`, 'error');
         b.disabled = false;
       }
-    });
-    b.classList.add('ed-delete');
+    }, 'ghost small-button ed-delete', 'remove it from the library and the FSM');
     return b;
   }
 
@@ -439,13 +439,9 @@ export class EditorView {
     el.className = `ed-message small ${tone === 'error' ? '' : tone}`;
     el.replaceChildren(text);
     if (action) {
-      const button = document.createElement('button');
-      button.type = 'button';
-      button.className = 'small-button';
-      button.style.marginLeft = '0.5rem';
-      button.textContent = action.label;
-      button.onclick = action.onClick;
-      el.append(button);
+      const b = button(action.label, action.onClick, 'small-button');
+      b.style.marginLeft = '0.5rem';
+      el.append(b);
     }
   }
 
@@ -461,19 +457,6 @@ export class EditorView {
     $('ed-message').hidden = true;
     $('ed-rebuild').hidden = true;
   }
-}
-
-function button(label, title, onClick) {
-  const b = document.createElement('button');
-  Object.assign(b, { type: 'button', className: 'ghost small-button', textContent: label, title, onclick: onClick });
-  return b;
-}
-
-function listNote(text) {
-  const li = document.createElement('li');
-  li.className = 'small muted';
-  li.textContent = text;
-  return li;
 }
 
 function option(value, text) {

@@ -3,6 +3,7 @@
 
 import { createMatch, openMatches } from './api.js';
 import { openHelp } from './help.js';
+import { button, listItem } from './dom.js';
 import { absoluteLink, EDITOR_LINK } from './links.js';
 
 const $ = (id) => document.getElementById(id);
@@ -108,11 +109,11 @@ export class Lobby {
     try {
       matches = await openMatches();
     } catch (error) {
-      list.replaceChildren(item(error.message, 'muted'));
+      list.replaceChildren(listItem(error.message, 'muted'));
       return;
     }
     if (!matches.length) {
-      list.replaceChildren(item('No open matches right now: create one, or play against a bot.', 'muted'));
+      list.replaceChildren(listItem('No open matches right now: create one, or play against a bot.', 'muted'));
       return;
     }
     list.replaceChildren(...matches.map((m) => this.matchItem(m)));
@@ -132,20 +133,4 @@ export class Lobby {
       button('Watch', () => this.enter(`/?match=${encodeURIComponent(match.id)}&spectate=1`), 'small-button'));
     return li;
   }
-}
-
-function item(text, className) {
-  const li = document.createElement('li');
-  li.className = className;
-  li.textContent = text;
-  return li;
-}
-
-function button(text, onClick, className) {
-  const b = document.createElement('button');
-  b.type = 'button';
-  b.className = className;
-  b.textContent = text;
-  b.onclick = onClick;
-  return b;
 }

@@ -141,6 +141,8 @@ class Duel:
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
+        #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
+        self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])
 
     def _new_wrestler(self, body: BodyState, solver: str) -> Wrestler:
         posture = self.skeleton.neutral()
@@ -202,10 +204,18 @@ class Duel:
                         for t in (self.tracked_tangles if w.ik_mode else ())}
 
     def tangle_coordinates(self) -> list[tuple[Tangle, TopologyCoordinates]]:
-        """The tracked tangles (``tracked_tangles``) with their measured topology coordinates."""
+        """The tracked tangles (``tracked_tangles``) with their measured topology coordinates.
+
+        Measured once per pose pair: the match reads them after a tick (for its snapshot) and the next
+        tick's attacker step needs the very same ones (its targets approach from them)."""
         if self.move is None:
             return []
-        return [(t, topology_coordinates(tangle_block(self.skeleton, self._pair.T, t))) for t in self.tracked_tangles]
+        tangles = self.tracked_tangles
+        pair, cached, measured = self._measured
+        if pair is not self._pair or cached != tangles:
+            measured = [(t, topology_coordinates(tangle_block(self.skeleton, self._pair.T, t))) for t in tangles]
+            self._measured = (self._pair, tangles, measured)
+        return list(measured)
 
     def progress(self) -> float | None:
         """How far the current attack is: mean of clip(measured writhe / goal writhe, 0, 1), or None."""

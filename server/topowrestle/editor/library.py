@@ -14,14 +14,13 @@ rebuild, another save, a crash — sees the old file or the new one, never a par
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import threading
 from pathlib import Path
 
 from topowrestle.body import Skeleton
 from topowrestle.control.limits import WritheBound
 from topowrestle.control.moves import MOVE_FORMAT, MOVES_DIR, NAME_PATTERN, Move, MoveError, load_moves, parse_move
+from topowrestle.files import write_atomically
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 
 #: σ of eq. (7): each element of a tangle's writhe matrix is bounded by it, so a chain pair of
@@ -163,7 +162,7 @@ class MoveLibrary:
                 raise LibraryError("library_full", f"the user library holds {self.max_user_moves} moves already")
             try:
                 self.user_dir.mkdir(parents=True, exist_ok=True)
-                _write_atomically(target, text)
+                write_atomically(target, text)
             except OSError as exc:
                 raise LibraryError("library_unavailable", f"the user move library cannot be written: "
                                                           f"{exc.strerror or exc}") from None
@@ -187,19 +186,3 @@ class MoveLibrary:
                 raise LibraryError("library_unavailable", f"the user move library cannot be written: "
                                                           f"{exc.strerror or exc}") from None
         return name
-
-
-def _write_atomically(target: Path, text: str) -> None:
-    """``text`` into ``target`` via a temporary file in the same directory (not ``*.json``, so no reader
-    globbing moves ever sees it), fsynced, then renamed over the target."""
-    fd, temporary = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".partial", dir=target.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as out:
-            out.write(text)
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(temporary, target)
-    finally:
-        if os.path.exists(temporary):
-            os.unlink(temporary)
-

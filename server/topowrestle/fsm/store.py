@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -30,6 +29,7 @@ from typing import TYPE_CHECKING
 from topowrestle import SHARED_DIR
 from topowrestle.body import DEFAULT_SKELETON_PATH, Skeleton
 from topowrestle.control.moves import MOVES_DIR, Move
+from topowrestle.files import write_atomically
 from topowrestle.fsm.plan import THRESHOLD
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.routes import skeleton_routes
@@ -136,12 +136,7 @@ def write_fsm(doc: dict, path: Path | None = None) -> Path:
     body.append(' ],\n "edges": [')
     body.append(",\n".join("  " + json.dumps(e, ensure_ascii=False) for e in doc["edges"]))
     body.append(" ]\n}\n")
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    try:
-        partial.write_text("\n".join(body))
-        os.replace(partial, path)
-    finally:
-        partial.unlink(missing_ok=True)
+    write_atomically(path, "\n".join(body))
     return path
 
 

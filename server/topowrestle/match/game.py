@@ -277,13 +277,7 @@ class MatchLogic:
             return self.drop(state, None, now)
         out = TickOutput()
         self._release_controls(state, seat)
-        state.seats[seat] = Seat()
-        out.event(state, "player_left", seat=seat)
-        if state.phase in RUNNING:
-            self._forfeit(state, seat, out)
-        elif state.phase is Phase.WAITING:
-            for s in state.seats:
-                s.ready = False
+        self._vacate(state, seat, "player_left", out)
         return out.messages
 
     def dispose(self, state: MatchState) -> list[Outgoing]:
@@ -475,13 +469,18 @@ class MatchLogic:
             s = state.seats[seat]
             if s.away_since is None or now - s.away_since < self.settings.seat_hold_s:
                 continue
-            state.seats[seat] = Seat()
-            out.event(state, "seat_forfeited", seat=seat)
-            if state.phase in RUNNING:
-                self._forfeit(state, seat, out)
-            elif state.phase is Phase.WAITING:
-                for other in state.seats:
-                    other.ready = False
+            self._vacate(state, seat, "seat_forfeited", out)
+
+    def _vacate(self, state: MatchState, seat: int, event: str, out: TickOutput) -> None:
+        """``seat`` is free again (left, or not resumed in time): say ``event``; a running match is
+        forfeited, a waiting one needs both players ready again."""
+        state.seats[seat] = Seat()
+        out.event(state, event, seat=seat)
+        if state.phase in RUNNING:
+            self._forfeit(state, seat, out)
+        elif state.phase is Phase.WAITING:
+            for other in state.seats:
+                other.ready = False
 
     # ------------------------------------------------------------------ simulation and judging
     def _should_simulate(self, state: MatchState) -> bool:

@@ -27,8 +27,7 @@ class GameServer:
     def __init__(self, settings: Settings | None = None, logic: MatchLogic | None = None) -> None:
         self.settings = settings or Settings()
         self.metrics = Metrics()
-        self.logic = logic or build_logic(self.settings)
-        self.manager = MatchManager(self.settings, self.logic, self.metrics)
+        self.manager = MatchManager(self.settings, logic or build_logic(self.settings), self.metrics)
         self.protocol = Protocol(self.settings, self.logic.skeleton.n_segments, tuple(self.logic.moves))
         self.connections = 0
         self.bots: set[asyncio.Task] = set()
@@ -55,11 +54,15 @@ class GameServer:
         self.editor_executor.shutdown(wait=False, cancel_futures=True)
 
     # ------------------------------------------------------------------ the FSM in service
+    @property
+    def logic(self) -> MatchLogic:
+        """The rules, catalogue and FSM that new matches get (the manager's)."""
+        return self.manager.logic
+
     def install_logic(self, logic: MatchLogic) -> None:
         """Serve ``logic`` (catalogue + FSM) to matches created from now on. Running matches keep the
         logic they were created with; their clients may name the new moves (the protocol knows them),
         which those matches refuse as ``not_available`` like any move they do not offer."""
-        self.logic = logic
         self.manager.logic = logic
         self.protocol = Protocol(self.settings, logic.skeleton.n_segments, tuple(logic.moves))
 
