@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from topowrestle.body import load_skeleton
+from topowrestle.control import move_format
 from topowrestle.control.moves import MOVES_DIR, load_moves
 from topowrestle.editor.library import ERROR_STATUS
 from topowrestle.net.live import LiveServer
@@ -70,6 +71,24 @@ def server(user_dir):
 def user_files(user_dir: Path) -> list[str]:
     moves = user_dir / "moves"
     return sorted(p.name for p in moves.iterdir()) if moves.is_dir() else []
+
+
+# ---------------------------------------------------------------------------------------------- the format
+def test_the_move_format_is_served_once_and_is_the_one_saves_are_held_to(server, user_dir):
+    spec = server.get("/api/moves/format")
+    assert spec == move_format.spec(load_skeleton())
+    assert server.get("/api/editor")["format"] == spec
+    assert set(spec["chains"]) == set(load_skeleton().chains) and spec["relations"] == list(move_format.RELATIONS)
+    hi, longest, display = spec["ranges"]["center"][1], spec["max_name_chars"], spec["max_display_chars"]
+    edge = a_move("e" * longest, display_name="d" * display, tangles=[{**TANGLE, "center": [hi, -hi]}])
+    status, body = save(server, edge)
+    assert status == 201, body
+    for past in (a_move("past_center", tangles=[{**TANGLE, "center": [hi + 0.01, 0.0]}]),
+                 a_move("past_display", display_name="d" * (display + 1)), a_move("e" * (longest + 1))):
+        status, body = save(server, past)
+        assert status == 422, past
+    assert user_files(user_dir) == [f"{'e' * longest}.json"]
+    assert server.request("DELETE", f"/api/editor/moves/{'e' * longest}")[0] == 200
 
 
 # ---------------------------------------------------------------------------------------------- names
@@ -241,6 +260,8 @@ def test_a_failing_rebuild_is_reported_and_the_fsm_in_use_stays(tmp_path):
         assert again["detail"]["job"]["id"] == started["job"]["id"]
         job = wait_for_job(live, started["job"]["id"])
         assert job["state"] == "failed" and "cannot read move" in job["error"] and "broken" in job["error"]
+        # the build's records became text lines: none of its JSON reaches the log
+        assert job["log"][-1] == f"failed: {job['error']}" and not any(line.startswith("{") for line in job["log"])
         assert live.get("/api/editor/rebuild")["job"]["id"] == job["id"]
         assert live.get("/api/moves") == before
         assert live.get("/healthz")["fsm"] is True
@@ -255,6 +276,9 @@ def test_a_failing_rebuild_is_reported_and_the_fsm_in_use_stays(tmp_path):
         status, started = live.request("POST", "/api/editor/rebuild", {})
         job = wait_for_job(live, started["job"]["id"])
         assert job["state"] == "succeeded" and job["user_moves"] == [], job
+        built = len(before["moves"])
+        assert job["done"] == job["total"] == built and job["progress"] == 1.0
+        assert f"building the FSM from {built} moves" in "\n".join(job["log"]) and "wrote the new FSM" in job["log"]
         assert sorted(job["moves"]) == sorted(m["name"] for m in before["moves"])
 
 

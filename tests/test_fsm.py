@@ -39,12 +39,12 @@ def attacks_and_counters(fsm):
 
 
 def designed_node(fsm, name):
-    (node,) = [nid for nid, n in fsm.nodes.items() if name in n["designed_for"]]
+    (node,) = [nid for nid, n in fsm.nodes.items() if name in n.designed_for]
     return node
 
 
 def untangled_node(fsm, rel):
-    (node,) = [nid for nid, n in fsm.nodes.items() if n["kind"] == "untangled" and n["relation"] == rel]
+    (node,) = [nid for nid, n in fsm.nodes.items() if n.kind == "untangled" and n.relation == rel]
     return node
 
 
@@ -83,34 +83,34 @@ def test_every_move_is_reachable_from_the_untangled_state(fsm):
         while queue:
             u = queue.popleft()
             for e in fsm.edges:
-                if e["kind"] == "attack" and e["move"] == name and e["from"] == u and e["to"] not in seen:
-                    seen.add(e["to"])
-                    queue.append(e["to"])
+                if e.kind == "attack" and e.move == name and e.source == u and e.target not in seen:
+                    seen.add(e.target)
+                    queue.append(e.target)
         assert designed_node(fsm, name) in seen, name
 
 
 def test_some_intermediate_state_is_shared_by_two_attacks(fsm):
     attacks, _ = attacks_and_counters(fsm)
     shared = [n for n in fsm.nodes.values()
-              if n["kind"] == "intermediate" and len(set(n["members"]) & set(attacks)) >= 2]
+              if n.kind == "intermediate" and len(set(n.members) & set(attacks)) >= 2]
     assert shared
     # ...and it really is one state of both: each of them has an edge into it
     node = shared[0]
-    movers = {e["move"] for e in fsm.edges if e["to"] == node["id"] and e["kind"] == "attack"}
-    assert len(movers & set(node["members"])) >= 2
+    movers = {e.move for e in fsm.edges if e.target == node.id and e.kind == "attack"}
+    assert len(movers & set(node.members)) >= 2
 
 
 def test_every_edge_satisfies_the_half_rule_recomputed_from_the_stored_postures(skeleton, fsm):
     lists = {}
     for nid, node in fsm.nodes.items():
-        lists[nid] = tangle_list(writhe_of(skeleton, node["q_att"], node["q_def"]), fsm.S)
-        assert np.abs(lists[nid] - np.array(node["tangle_list"])).max() < 1e-4  # the file is self-consistent
+        lists[nid] = tangle_list(writhe_of(skeleton, node.q_att, node.q_def), fsm.S)
+        assert np.abs(lists[nid] - np.array(node.tangle_list)).max() < 1e-4  # the file is self-consistent
     n = len(fsm.routes)
     for e in fsm.edges:
-        source = lists[e["from"]]
-        if e["kind"] == "counter":  # the defender's view: T_ba = T_abᵀ
+        source = lists[e.source]
+        if e.kind == "counter":  # the defender's view: T_ba = T_abᵀ
             source = source.reshape(n, n).T.ravel()
-        assert np.abs(source - lists[e["to"]]).max() < 0.5, e
+        assert np.abs(source - lists[e.target]).max() < 0.5, e
 
 
 def test_counters_are_offered_to_the_defender_where_it_faces_the_attacker(skeleton, fsm):
@@ -120,8 +120,8 @@ def test_counters_are_offered_to_the_defender_where_it_faces_the_attacker(skelet
     for name, nodes in offered.items():
         for nid in nodes:
             node = fsm.nodes[nid]
-            assert node["kind"] != "untangled"
-            assert relation(skeleton, node["q_def"], node["q_att"]) == fsm.move(name).start.relation
+            assert node.kind != "untangled"
+            assert relation(skeleton, node.q_def, node.q_att) == fsm.move(name).start.relation
     assert not fsm.counters(untangled_node(fsm, "front"))
 
 
@@ -182,7 +182,20 @@ def test_progress_rises_along_an_attack_that_follows_the_fsm(skeleton, fsm):
     duel.set_roles(0, move)
     progress = []
     for _ in range(3 * HZ):
-        duel.track(fsm.next_tangles(move.name, duel.pair.T))
+        T = duel.pair.T
+        rel = relation(skeleton, duel.q(0), duel.q(1))
+        where = fsm.where(move.name, T, rel)
+        # the one per-tick query answers what the single-purpose ones do, from one tangle list
+        assert where.location == fsm.locate(T, rel)
+        assert where.progress == fsm.progress(move.name, T)
+        assert where.tangles == fsm.next_tangles(move.name, T)
+        assert list(where.switches) == fsm.switches(move.name, T)
+        assert where.path_node == fsm.path_node(move.name, T)
+        assert list(where.counters) == fsm.counters(where.location.node)
+        free = fsm.locate_pair(T, rel, relation(skeleton, duel.q(1), duel.q(0)))
+        assert free[0] == where.location
+        assert free[1].node == fsm.locate(T.T, relation(skeleton, duel.q(1), duel.q(0))).node
+        duel.track(where.tangles)
         duel.tick()
         progress.append(fsm.progress(move.name, duel.pair.T))
     assert progress[0] < 0.2 and progress[-1] == 1.0
@@ -213,8 +226,8 @@ def test_the_build_is_deterministic_and_records_its_sources(tmp_path, skeleton):
     shutil.copy(MOVES_DIR / "full_nelson.json", moves)
     from topowrestle.body import DEFAULT_SKELETON_PATH
 
-    first = build_fsm(DEFAULT_SKELETON_PATH, moves, jobs=1, progress=lambda line: None)
-    second = build_fsm(DEFAULT_SKELETON_PATH, moves, jobs=1, progress=lambda line: None)
+    first = build_fsm(DEFAULT_SKELETON_PATH, moves, jobs=1, progress=lambda record: None)
+    second = build_fsm(DEFAULT_SKELETON_PATH, moves, jobs=1, progress=lambda record: None)
     assert json.dumps(first) == json.dumps(second)
     assert set(first["sources"]["moves"]) == {"full_nelson"}
     assert {n["kind"] for n in first["nodes"]} >= {"untangled", "intermediate", "designed"}

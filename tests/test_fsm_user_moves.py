@@ -39,11 +39,13 @@ def two_dirs(tmp_path):
 
 def test_an_fsm_built_from_two_directories_is_fresh_for_both_and_stale_for_one(tmp_path, two_dirs):
     builtin, user = two_dirs
-    lines = []
-    doc = build_fsm(DEFAULT_SKELETON_PATH, [builtin, user], jobs=1, progress=lines.append)
+    records = []
+    doc = build_fsm(DEFAULT_SKELETON_PATH, [builtin, user], jobs=1, progress=records.append)
     assert set(doc["sources"]["moves"]) == {"full_nelson", "one_arm_choke"}
     assert doc["sources"] == source_hashes(DEFAULT_SKELETON_PATH, [builtin, user])
-    assert any("[2/2]" in line for line in lines), "progress names each planned move"
+    planned = [r for r in records if r["event"] == "planned"]
+    assert [(r["done"], r["total"]) for r in planned] == [(1, 2), (2, 2)], "progress names each planned move"
+    assert [r["move"] for r in planned] == ["full_nelson", "one_arm_choke"]
     path = write_fsm(doc, tmp_path / "fsm.json")
     assert not list(tmp_path.glob(".*partial")), "written atomically: no temporary file left"
     fsm = load_fsm(path, moves_dir=[builtin, user])
@@ -60,7 +62,7 @@ def test_a_move_name_in_two_directories_is_refused_before_any_planning(tmp_path,
     with pytest.raises(FsmError, match="defined twice"):
         move_files([builtin, user])
     with pytest.raises(BuildError, match=r"full_nelson.*defined twice"):
-        build_fsm(DEFAULT_SKELETON_PATH, [builtin, user], jobs=1, progress=lambda line: None)
+        build_fsm(DEFAULT_SKELETON_PATH, [builtin, user], jobs=1, progress=lambda record: None)
 
 
 def test_without_user_moves_or_their_fsm_the_server_uses_the_shared_fsm(tmp_path):
@@ -96,15 +98,15 @@ FRONT_ARM_WRAP = {"name": "front_arm_wrap", "display_name": "Front arm wrap",
 
 
 def built_beside(tmp_path, builtin_move: str, user_move: dict):
-    """The FSM of one built-in move and one user move (as saved by the editor); and the build's lines."""
+    """The FSM of one built-in move and one user move (as saved by the editor); and the build's records."""
     builtin = tmp_path / "builtin"
     builtin.mkdir()
     shutil.copy(MOVES_DIR / f"{builtin_move}.json", builtin)
     library = MoveLibrary(load_skeleton(), tmp_path / "user" / "moves", builtin_dir=builtin)
     library.save(user_move)
-    lines: list[str] = []
-    doc = build_fsm(DEFAULT_SKELETON_PATH, [builtin, library.user_dir], jobs=2, progress=lines.append)
-    return load_fsm(write_fsm(doc, tmp_path / "fsm.json"), moves_dir=[builtin, library.user_dir]), lines
+    records: list[dict] = []
+    doc = build_fsm(DEFAULT_SKELETON_PATH, [builtin, library.user_dir], jobs=2, progress=records.append)
+    return load_fsm(write_fsm(doc, tmp_path / "fsm.json"), moves_dir=[builtin, library.user_dir]), records
 
 
 def test_a_hold_that_also_wraps_the_defenders_arms_still_builds_within_the_half_rule(tmp_path):
@@ -112,16 +114,16 @@ def test_a_hold_that_also_wraps_the_defenders_arms_still_builds_within_the_half_
     assert set(fsm.move_names) == {"front_bear_hug", "front_arm_wrap"}
     # The step from the untangled state is the attack's own approach: transit states along it, and
     # every edge of the move obeys the rule between the stored lists.
-    edges = [e for e in fsm.edges if e["move"] == "front_arm_wrap" and e["kind"] == "attack"]
-    transit = [n for n in fsm.nodes.values() if n["kind"] == "transit" and n.get("move") == "front_arm_wrap"]
+    edges = [e for e in fsm.edges if e.move == "front_arm_wrap" and e.kind == "attack"]
+    transit = [n for n in fsm.nodes.values() if n.kind == "transit" and n.move == "front_arm_wrap"]
     assert transit and edges
-    lists = {nid: np.array(node["tangle_list"]) for nid, node in fsm.nodes.items()}
-    assert max(np.abs(lists[e["from"]] - lists[e["to"]]).max() for e in edges) < 0.5
-    start = next(n["id"] for n in fsm.nodes.values() if n["kind"] == "untangled" and n["relation"] == "front")
-    goal = next(n["id"] for n in fsm.nodes.values() if "front_arm_wrap" in n.get("designed_for", ()))
+    lists = {nid: np.array(node.tangle_list) for nid, node in fsm.nodes.items()}
+    assert max(np.abs(lists[e.source] - lists[e.target]).max() for e in edges) < 0.5
+    start = next(n.id for n in fsm.nodes.values() if n.kind == "untangled" and n.relation == "front")
+    goal = next(n.id for n in fsm.nodes.values() if "front_arm_wrap" in n.designed_for)
     seen, frontier = {start}, [start]
     while frontier:
-        frontier = [e["to"] for e in edges if e["from"] in frontier and e["to"] not in seen]
+        frontier = [e.target for e in edges if e.source in frontier and e.target not in seen]
         seen.update(frontier)
     assert goal in seen, "the designed state is reachable from the untangled one"
 
@@ -136,10 +138,10 @@ REAR_HOOK = {"name": "rear_hook", "display_name": "Rear hook", "start": {"relati
 
 
 def test_a_hold_whose_states_break_the_rule_once_merged_is_planned_again_on_its_own(tmp_path):
-    fsm, lines = built_beside(tmp_path, "rear_bear_hug", REAR_HOOK)
-    assert any("planning again" in line and "rear_hook" in line for line in lines), lines
-    lists = {nid: np.array(node["tangle_list"]) for nid, node in fsm.nodes.items()}
-    assert max(np.abs(lists[e["from"]] - lists[e["to"]]).max() for e in fsm.edges if e["kind"] == "attack") < 0.5
+    fsm, records = built_beside(tmp_path, "rear_bear_hug", REAR_HOOK)
+    assert {"event": "replan", "moves": ["rear_hook"]} in records, records
+    lists = {nid: np.array(node.tangle_list) for nid, node in fsm.nodes.items()}
+    assert max(np.abs(lists[e.source] - lists[e.target]).max() for e in fsm.edges if e.kind == "attack") < 0.5
     # planned again, its tangled states are its own; the untangled state is still shared
-    shared = [n for n in fsm.nodes.values() if {"rear_hook", "rear_bear_hug"} <= set(n["members"])]
-    assert [n["kind"] for n in shared] == ["untangled"]
+    shared = [n for n in fsm.nodes.values() if {"rear_hook", "rear_bear_hug"} <= set(n.members)]
+    assert [n.kind for n in shared] == ["untangled"]

@@ -1,11 +1,10 @@
-// The posture editor's state without the DOM: the draft move (placement + tangles), slider ranges from
-// the server's editor_welcome, name checks mirroring the server's, heat-map colours and texts. The
-// server validates everything again; this only keeps the controls inside what it accepts.
+// The posture editor's state without the DOM: the draft move (placement + tangles), slider ranges and
+// the move format's rules (name pattern, lengths, version) from the server's editor_welcome
+// (`info.ranges`, `info.format`: shared/protocol.md §10), name checks by those rules, heat-map colours
+// and texts. The server validates everything again; this only keeps the controls inside what it accepts.
 
 /** Slider steps: writhe and center in hundredths, density in hundredths of a radian, distance in cm. */
 export const STEPS = { writhe: 0.01, center: 0.01, density: 0.01, distance: 0.01 };
-export const NAME_PATTERN = /^[a-z][a-z0-9_]{0,47}$/; // the move format's (control/moves.py)
-export const MAX_DISPLAY_CHARS = 40;
 
 const clamp = (v, lo, hi) => Math.min(hi, Math.max(lo, v));
 const round = (v, step) => Math.round(v / step) * step;
@@ -115,34 +114,36 @@ export function draftMessage(seq, draft, selected) {
 }
 
 /** The body of POST /api/editor/moves. */
-export function saveRequest(draft, { name, displayName, description = '', replace = false }) {
-  const move = { format: 1, name, display_name: displayName.trim(), start: draft.start, tangles: draft.tangles };
+export function saveRequest(info, draft, { name, displayName, description = '', replace = false }) {
+  const move = { format: info.format.format, name, display_name: displayName.trim(), start: draft.start, tangles: draft.tangles };
   if (description.trim()) move.description = description.trim();
   return { move, replace };
 }
 
 /** Why `name` cannot be saved (null: it can), as the server would say; `builtin` names are refused. */
-export function nameProblem(name, builtin = []) {
+export function nameProblem(info, name, builtin = []) {
+  const { max_name_chars: most, name_pattern: pattern } = info.format;
   if (!name) return 'Give the move a name (lower-case letters, digits and _).';
   if (/[/\\]|\.\./.test(name)) return 'A move name cannot contain path separators or "..".';
-  if (name.length > 48) return 'A move name has at most 48 characters.';
-  if (!NAME_PATTERN.test(name)) return 'A move name starts with a lower-case letter and has only lower-case letters, digits and _.';
+  if (name.length > most) return `A move name has at most ${most} characters.`;
+  if (!new RegExp(pattern).test(name)) return 'A move name starts with a lower-case letter and has only lower-case letters, digits and _.';
   if (builtin.includes(name)) return `“${name}” is a built-in move: choose another name.`;
   return null;
 }
 
 /** Why `text` cannot be the display name (null: it can). */
-export function displayProblem(text) {
+export function displayProblem(info, text) {
   const t = text.trim();
+  const most = info.format.max_display_chars;
   if (!t) return 'Give the move a display name (shown on its icon).';
-  if (t.length > MAX_DISPLAY_CHARS) return `The display name has at most ${MAX_DISPLAY_CHARS} characters.`;
+  if (t.length > most) return `The display name has at most ${most} characters.`;
   return null;
 }
 
 /** A move name made from a display name: "Rear neck crank!" → "rear_neck_crank". */
-export function nameFromDisplay(text) {
+export function nameFromDisplay(info, text) {
   const slug = text.toLowerCase().normalize('NFKD').replace(/[^a-z0-9]+/g, '_').replace(/^[^a-z]+|_+$/g, '');
-  return slug.slice(0, 48).replace(/_+$/, '');
+  return slug.slice(0, info.format.max_name_chars).replace(/_+$/, '');
 }
 
 /**

@@ -89,9 +89,13 @@ export class EditorView {
     $('ed-reset').onclick = () => this.sendNow({ type: 'reset' });
     $('ed-display').oninput = () => {
       const name = $('ed-name');
-      if (!name.dataset.touched) name.value = nameFromDisplay($('ed-display').value);
+      if (!name.dataset.touched) name.value = nameFromDisplay(this.info, $('ed-display').value);
     };
     $('ed-name').oninput = () => { $('ed-name').dataset.touched = '1'; };
+    const { max_display_chars: display, max_name_chars: name, max_description_chars: description } = this.info.format;
+    Object.assign($('ed-display'), { maxLength: display });
+    Object.assign($('ed-name'), { maxLength: name });
+    Object.assign($('ed-description'), { maxLength: description });
     $('ed-save').onclick = () => this.save();
     this.render(true);
   }
@@ -308,8 +312,8 @@ export class EditorView {
   async save() {
     if (this.saving) return;
     const displayName = $('ed-display').value;
-    const name = $('ed-name').value.trim() || nameFromDisplay(displayName);
-    const problem = displayProblem(displayName) ?? nameProblem(name, this.builtin);
+    const name = $('ed-name').value.trim() || nameFromDisplay(this.info, displayName);
+    const problem = displayProblem(this.info, displayName) ?? nameProblem(this.info, name, this.builtin);
     if (problem) {
       this.message(problem, 'error');
       return;
@@ -317,7 +321,7 @@ export class EditorView {
     this.saving = true;
     $('ed-save').disabled = true;
     try {
-      const request = saveRequest(this.draft, { name, displayName, description: $('ed-description').value,
+      const request = saveRequest(this.info, this.draft, { name, displayName, description: $('ed-description').value,
         replace: $('ed-replace').checked });
       const saved = await saveMove(request);
       this.savedName = saved.move.display_name;

@@ -6,10 +6,17 @@ import {
 import { parseLink } from '../src/links.js';
 
 /** The server's editor_welcome / GET /api/editor fields the model reads (shared/protocol.md §10). */
+const CHAINS = { left_arm: 4, right_arm: 4, neck_head: 2, torso: 2, left_leg: 3, right_leg: 3 };
+const RELATIONS = ['behind', 'front', 'left', 'right'];
 const INFO = {
-  chains: { left_arm: 4, right_arm: 4, neck_head: 2, torso: 2, left_leg: 3, right_leg: 3 },
-  relations: ['behind', 'front', 'left', 'right'],
+  chains: CHAINS,
+  relations: RELATIONS,
   ranges: { distance: [0.2, 0.9], writhe: [-3, 3], center: [-0.5, 0.5], density: [-Math.PI / 4, Math.PI / 4], sigma: 0.2, tangles: [1, 6] },
+  format: {
+    format: 1, name_pattern: '^[a-z][a-z0-9_]{0,47}$', max_name_chars: 48, max_display_chars: 40, max_description_chars: 400,
+    relations: RELATIONS, chains: CHAINS,
+    ranges: { distance: [0.2, 1.5], writhe: [-3, 3], center: [-0.5, 0.5], density: [-Math.PI / 4, Math.PI / 4], tangles: [1, 6] },
+  },
 };
 
 describe('the draft', () => {
@@ -60,22 +67,33 @@ describe('messages and saving', () => {
   it('sends the draft as the protocol says and saves it as a move file', () => {
     const draft = defaultDraft(INFO);
     expect(draftMessage(3, draft, 0)).toEqual({ type: 'draft', seq: 3, selected: 0, move: draft });
-    const body = saveRequest(draft, { name: 'one_arm_choke', displayName: ' One-arm choke ', replace: false });
+    const body = saveRequest(INFO, draft, { name: 'one_arm_choke', displayName: ' One-arm choke ', replace: false });
     expect(body).toEqual({ move: { format: 1, name: 'one_arm_choke', display_name: 'One-arm choke', start: draft.start, tangles: draft.tangles }, replace: false });
   });
 
   it('explains invalid names the way the server refuses them', () => {
-    expect(nameProblem('', [])).toMatch(/name/);
-    expect(nameProblem('../etc', [])).toMatch(/path separators/);
-    expect(nameProblem('a/b', [])).toMatch(/path separators/);
-    expect(nameProblem('Choke', [])).toMatch(/lower-case/);
-    expect(nameProblem('a'.repeat(49), [])).toMatch(/48/);
-    expect(nameProblem('rear_choke', ['rear_choke'])).toMatch(/built-in/);
-    expect(nameProblem('one_arm_choke', ['rear_choke'])).toBeNull();
-    expect(displayProblem('  ')).toMatch(/display name/);
-    expect(displayProblem('x'.repeat(41))).toMatch(/40/);
-    expect(nameFromDisplay('One-arm Choke!')).toBe('one_arm_choke');
-    expect(nameFromDisplay('3 way lock')).toBe('way_lock');
+    expect(nameProblem(INFO, '', [])).toMatch(/name/);
+    expect(nameProblem(INFO, '../etc', [])).toMatch(/path separators/);
+    expect(nameProblem(INFO, 'a/b', [])).toMatch(/path separators/);
+    expect(nameProblem(INFO, 'Choke', [])).toMatch(/lower-case/);
+    expect(nameProblem(INFO, 'a'.repeat(49), [])).toMatch(/48/);
+    expect(nameProblem(INFO, 'rear_choke', ['rear_choke'])).toMatch(/built-in/);
+    expect(nameProblem(INFO, 'one_arm_choke', ['rear_choke'])).toBeNull();
+    expect(displayProblem(INFO, '  ')).toMatch(/display name/);
+    expect(displayProblem(INFO, 'x'.repeat(41))).toMatch(/40/);
+    expect(nameFromDisplay(INFO, 'One-arm Choke!')).toBe('one_arm_choke');
+    expect(nameFromDisplay(INFO, '3 way lock')).toBe('way_lock');
+  });
+
+  it('takes the name rules and the format version from the server, not from copies of them', () => {
+    const other = { ...INFO, format: { ...INFO.format, format: 2, name_pattern: '^[a-z]+$', max_name_chars: 8, max_display_chars: 12 } };
+    expect(nameProblem(other, 'abc_d', [])).toMatch(/lower-case/);
+    expect(nameProblem(other, 'abcdefghi', [])).toMatch(/at most 8/);
+    expect(nameProblem(INFO, 'abcdefghi', [])).toBeNull();
+    expect(displayProblem(other, 'x'.repeat(13))).toMatch(/at most 12/);
+    expect(displayProblem(INFO, 'x'.repeat(13))).toBeNull();
+    expect(nameFromDisplay(other, 'A very long display name')).toBe('a_very_l');
+    expect(saveRequest(other, defaultDraft(INFO), { name: 'x', displayName: 'X' }).move.format).toBe(2);
   });
 
   it('colours the heat map by sign, saturating at σ', () => {

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from topowrestle.bots.client import Poses
+from topowrestle.control.placement import KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
 
 Message = tuple[str, dict]
 
@@ -37,10 +38,10 @@ WALK_RESEND = 0.03
 #: Re-send a pick not answered by an attack after this many seconds.
 PICK_RETRY_S = 0.5
 
-#: The kneeling escape (per the paper's rear-choke example): (segment, fraction along it, offset in the
-#: wrestler's frame — forward, left, up, metres), reached over ESCAPE_RAMP_S seconds.
-ESCAPE_DRAGS = (("pelvis_l", 0.0, (0.15, 0.0, -0.5)), ("head", 0.5, (0.45, 0.0, -0.75)))
-ESCAPE_RAMP_S = 0.35
+#: The kneeling escape (per the paper's rear-choke example): the control layer's drags (segment,
+#: fraction along it, offset in the wrestler's frame), each ramped in over ESCAPE_RAMP_S seconds.
+ESCAPE_DRAGS = KNEEL_DRAGS
+ESCAPE_RAMP_S = KNEEL_SECONDS
 
 
 def wrap(angle: float) -> float:
@@ -49,14 +50,11 @@ def wrap(angle: float) -> float:
 
 
 def placement(relation: str, distance: float, opponent: tuple[float, float, float]) -> tuple[float, float, float]:
-    """Where the attacker's root should stand (x, y, heading) for a move starting at ``relation``,
-    ``distance`` metres from the opponent's root (protocol.md, "moves" in welcome)."""
-    x, y, heading = opponent
-    fx, fy = math.cos(heading), math.sin(heading)
-    lx, ly = -fy, fx
-    dx, dy, turn = {"behind": (-fx, -fy, 0.0), "front": (fx, fy, math.pi), "left": (lx, ly, -math.pi / 2),
-                    "right": (-lx, -ly, math.pi / 2)}[relation]
-    return x + distance * dx, y + distance * dy, wrap(heading + turn)
+    """Where the attacker's root should stand (x, y, heading in (−π, π]) for a move starting at
+    ``relation``, ``distance`` metres from the opponent's root (protocol.md, "moves" in welcome): the
+    control layer's placement table, the one the FSM was built from."""
+    x, y, heading = attacker_root(relation, distance, opponent)
+    return x, y, wrap(heading)
 
 
 def walk_toward(me: tuple[float, float, float], goal: tuple[float, float, float],

@@ -7,7 +7,8 @@ Derivations of every task and limit as QP rows are in ``docs/control.md``.
 from topowrestle.control.context import BodyState, PairState, StepContext, chain_rule
 from topowrestle.control.duel import Duel, TickReport, approach
 from topowrestle.control.limits import CapsuleClearance, Floor, JointLimits, Limit, StepBound, WritheBound
-from topowrestle.control.moves import Move, MoveError, Placement, load_move, load_moves, parse_move
+from topowrestle.control.moves import Move, MoveError, load_move, load_moves, parse_move
+from topowrestle.control.placement import Placement
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS, QPResult, QProblem, QPSolver, make_solver
 from topowrestle.control.step import StepReport, StepSettings, build_problem, take_step
 from topowrestle.control.tasks import (

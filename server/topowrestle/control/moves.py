@@ -8,53 +8,39 @@ A move file is JSON under ``shared/moves/`` (format documented in ``shared/moves
                   "writhe": 0.8, "center": [0.1, 0.0], "density": 0.6}]}
 
 ``relation`` places the attacker relative to the defender's root frame: ``behind`` (same heading,
-``distance`` metres back), ``front`` (facing it), ``left`` / ``right`` (at its side, facing it).
+``distance`` metres back), ``front`` (facing it), ``left`` / ``right`` (at its side, facing it) — the
+table is ``control/placement.py``. Every range and name rule is ``control/move_format.py``'s.
+``"counter": true`` marks a move the defender launches mid-attack (an FSM counter, docs/fsm.md).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from topowrestle import SHARED_DIR
 from topowrestle.body import Skeleton
+from topowrestle.control.move_format import (
+    CENTER,
+    DENSITY,
+    DISTANCE,
+    MAX_DISPLAY_CHARS,
+    MOVE_FORMAT,
+    NAME_PATTERN,
+    RELATIONS,
+    TANGLES,
+    WRITHE,
+)
+from topowrestle.control.placement import Placement
 from topowrestle.control.tasks import Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
-MOVE_FORMAT = 1
-NAME_PATTERN = re.compile(r"^[a-z][a-z0-9_]{0,47}$")
-RELATIONS = ("behind", "front", "left", "right")
 
 
 class MoveError(ValueError):
     """A move definition is invalid; the message says which field and why."""
-
-
-@dataclass(frozen=True)
-class Placement:
-    """Where the attacker starts, relative to the defender's root frame."""
-
-    relation: str
-    distance: float
-
-    def attacker_root(self, defender_xy: np.ndarray, defender_heading: float) -> tuple[float, float, float]:
-        """World (x, y, heading) of the attacker's root for a defender at ``defender_xy``, facing
-        ``defender_heading`` (rad)."""
-        forward = np.array([math.cos(defender_heading), math.sin(defender_heading)])
-        left = np.array([-forward[1], forward[0]])
-        offset, turn = {
-            "behind": (-forward, 0.0),
-            "front": (forward, math.pi),
-            "left": (left, -math.pi / 2),
-            "right": (-left, math.pi / 2),
-        }[self.relation]
-        x, y = np.asarray(defender_xy, float) + self.distance * offset
-        return float(x), float(y), float(defender_heading + turn)
 
 
 @dataclass(frozen=True)
@@ -66,9 +52,11 @@ class Move:
     start: Placement
     tangles: tuple[Tangle, ...]
     description: str = ""
+    counter: bool = False  # launched by the defender mid-attack only (an FSM counter)
 
     def to_dict(self) -> dict:
-        return {
+        """The move file's fields (``counter`` only when true)."""
+        data = {
             "format": MOVE_FORMAT,
             "name": self.name,
             "display_name": self.display_name,
@@ -80,6 +68,9 @@ class Move:
                 for t in self.tangles
             ],
         }
+        if self.counter:
+            data["counter"] = True
+        return data
 
 
 def _number(value, field: str, lo: float, hi: float) -> float:
@@ -100,15 +91,15 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     if not isinstance(name, str) or not NAME_PATTERN.match(name):
         raise MoveError(f"name must match {NAME_PATTERN.pattern} (lower case, digits, _), got {name!r}")
     display = data.get("display_name")
-    if not isinstance(display, str) or not 0 < len(display.strip()) <= 40:
-        raise MoveError("display_name must be a non-empty string of at most 40 characters")
+    if not isinstance(display, str) or not 0 < len(display.strip()) <= MAX_DISPLAY_CHARS:
+        raise MoveError(f"display_name must be a non-empty string of at most {MAX_DISPLAY_CHARS} characters")
     start = data.get("start")
     if not isinstance(start, dict) or start.get("relation") not in RELATIONS:
         raise MoveError(f"start.relation must be one of {RELATIONS}")
-    placement = Placement(start["relation"], _number(start.get("distance"), "start.distance", 0.2, 1.5))
+    placement = Placement(start["relation"], _number(start.get("distance"), "start.distance", *DISTANCE))
     raw_tangles = data.get("tangles")
-    if not isinstance(raw_tangles, list) or not 1 <= len(raw_tangles) <= 6:
-        raise MoveError("tangles must be a list of 1 to 6 tangles")
+    if not isinstance(raw_tangles, list) or not TANGLES[0] <= len(raw_tangles) <= TANGLES[1]:
+        raise MoveError(f"tangles must be a list of {TANGLES[0]} to {TANGLES[1]} tangles")
     tangles, seen = [], set()
     for k, raw in enumerate(raw_tangles):
         where = f"tangles[{k}]"
@@ -126,14 +117,17 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
             raise MoveError(f"{where}.center must be two numbers")
         tangles.append(Tangle(
             chains[0], chains[1],
-            _number(raw.get("writhe"), f"{where}.writhe", -3.0, 3.0),
-            (_number(center[0], f"{where}.center[0]", -0.5, 0.5), _number(center[1], f"{where}.center[1]", -0.5, 0.5)),
-            _number(raw.get("density"), f"{where}.density", -math.pi / 4, math.pi / 4),
+            _number(raw.get("writhe"), f"{where}.writhe", *WRITHE),
+            (_number(center[0], f"{where}.center[0]", *CENTER), _number(center[1], f"{where}.center[1]", *CENTER)),
+            _number(raw.get("density"), f"{where}.density", *DENSITY),
         ))
     description = data.get("description", "")
     if not isinstance(description, str):
         raise MoveError("description must be a string")
-    return Move(name, display.strip(), placement, tuple(tangles), description)
+    counter = data.get("counter", False)
+    if not isinstance(counter, bool):
+        raise MoveError(f"counter must be true or false, got {counter!r}")
+    return Move(name, display.strip(), placement, tuple(tangles), description, counter)
 
 
 def load_move(path: Path, skeleton: Skeleton) -> Move:

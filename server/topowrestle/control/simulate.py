@@ -30,6 +30,7 @@ from topowrestle.body import Skeleton
 from topowrestle.control.duel import Duel
 from topowrestle.control.geometry import segment_distances
 from topowrestle.control.moves import Move
+from topowrestle.control.placement import KNEEL_DRAGS, KNEEL_SECONDS
 from topowrestle.control.qp import DEFAULT_SOLVER
 from topowrestle.control.tasks import tangle_block
 from topowrestle.topology import topology_coordinates
@@ -51,14 +52,13 @@ class ScriptedDrag:
     hold: float
 
 
-def kneel_script(skeleton: Skeleton, react_at: float, duration: float = 0.35) -> list[ScriptedDrag]:
+def kneel_script(skeleton: Skeleton, react_at: float, duration: float = KNEEL_SECONDS) -> list[ScriptedDrag]:
     """The paper's escape from a rear choke (§4.4): at ``react_at`` seconds drop quickly to the knees,
-    ducking the head forward and down out of the attacker's arm (pelvis −0.5 m, head −0.75 m).
-    Offsets are world-frame: the defender of a scenario stands at the origin facing +x."""
-    return [
-        ScriptedDrag(skeleton.segment_index["pelvis_l"], 0.0, react_at, duration, np.array([0.15, 0.0, -0.5]), 1e9),
-        ScriptedDrag(skeleton.segment_index["head"], 0.5, react_at, duration, np.array([0.45, 0.0, -0.75]), 1e9),
-    ]
+    ducking the head forward and down out of the attacker's arm (``placement.KNEEL_DRAGS``: pelvis
+    −0.5 m, head −0.75 m). The defender of a scenario stands at the origin facing +x, so its root
+    frame's offsets are world offsets."""
+    return [ScriptedDrag(skeleton.segment_index[segment], fraction, react_at, duration, np.array(offset), 1e9)
+            for segment, fraction, offset in KNEEL_DRAGS]
 
 
 def parse_script(data: dict, skeleton: Skeleton) -> list[ScriptedDrag]:

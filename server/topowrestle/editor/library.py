@@ -4,11 +4,12 @@ posture editor (``Settings.user_dir``/moves).
 Every way in is validated the same way: ``parse_draft`` checks a draft (placement + tangles) for the
 live editor and for a save; ``MoveLibrary.save`` adds the name rules and writes the file atomically.
 
-Names: ``[a-z][a-z0-9_]{0,47}`` (the move format's pattern, which also rules out path separators,
-``..`` and hidden files), not the name of a built-in move (never overwritten), and not an existing
-user move unless ``replace`` is asked for. Saves are serialised by a lock and written to a temporary
-file in the same directory, fsynced and renamed over the target (``os.replace``): a reader — the FSM
-rebuild, another save, a crash — sees the old file or the new one, never a partial one.
+Names: ``[a-z][a-z0-9_]{0,47}`` (the move format's pattern, ``control/move_format.py``, which also
+rules out path separators, ``..`` and hidden files), not the name of a built-in move (never
+overwritten), and not an existing user move unless ``replace`` is asked for. Saves are serialised by
+a lock and written to a temporary file in the same directory, fsynced and renamed over the target
+(``os.replace``): a reader — the FSM rebuild, another save, a crash — sees the old file or the new
+one, never a partial one.
 """
 
 from __future__ import annotations
@@ -19,7 +20,15 @@ from pathlib import Path
 
 from topowrestle.body import Skeleton
 from topowrestle.control.limits import WritheBound
-from topowrestle.control.moves import MOVE_FORMAT, MOVES_DIR, NAME_PATTERN, Move, MoveError, load_moves, parse_move
+from topowrestle.control.move_format import (
+    MAX_DESCRIPTION_CHARS,
+    MAX_DISPLAY_CHARS,
+    MAX_NAME_CHARS,
+    MOVE_FORMAT,
+    NAME_PATTERN,
+    WRITHE,
+)
+from topowrestle.control.moves import MOVES_DIR, Move, MoveError, load_moves, parse_move
 from topowrestle.files import write_atomically
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 
@@ -29,8 +38,6 @@ SIGMA = WritheBound().sigma
 #: Fields a saved move may have (``format`` optional): anything else is refused, not silently dropped.
 MOVE_FIELDS = frozenset({"format", "name", "display_name", "description", "start", "tangles"})
 DRAFT_FIELDS = frozenset({"start", "tangles"})
-MAX_DESCRIPTION_CHARS = 400
-MAX_NAME_CHARS = 48
 
 #: HTTP status of each library error code (documented in shared/protocol.md §10).
 ERROR_STATUS = {
@@ -56,9 +63,9 @@ class LibraryError(Exception):
 
 
 def writhe_limit(skeleton: Skeleton, attacker_chain: str, defender_chain: str) -> float:
-    """The largest |writhe| a chain pair can reach under the σ bound (and the move format's 3)."""
+    """The largest |writhe| a chain pair can reach under the σ bound (and the move format's bound)."""
     n1, n2 = len(skeleton.chains[attacker_chain]), len(skeleton.chains[defender_chain])
-    return min(3.0, SIGMA * n1 * n2)
+    return min(WRITHE[1], SIGMA * n1 * n2)
 
 
 def parse_draft(data: object, skeleton: Skeleton, name: str = "draft", display_name: str = "Draft",
@@ -138,8 +145,9 @@ class MoveLibrary:
         if not isinstance(description, str) or len(description) > MAX_DESCRIPTION_CHARS:
             raise LibraryError("invalid_move", f"description must be a string of at most {MAX_DESCRIPTION_CHARS} "
                                                "characters")
-        if not isinstance(display, str) or not 0 < len(display.strip()) <= 40 or not display.isprintable():
-            raise LibraryError("invalid_move", "display_name must be 1 to 40 printable characters")
+        if not isinstance(display, str) or not 0 < len(display.strip()) <= MAX_DISPLAY_CHARS \
+                or not display.isprintable():
+            raise LibraryError("invalid_move", f"display_name must be 1 to {MAX_DISPLAY_CHARS} printable characters")
         try:
             return parse_draft({k: data.get(k) for k in DRAFT_FIELDS}, self.skeleton, name, display, description)
         except MoveError as exc:

@@ -5,9 +5,10 @@ A rebuild (``Rebuilder.start``) is a pollable job:
 1. the user moves are copied into a private snapshot directory, so saves made while it runs cannot
    mix into it (they need the next rebuild);
 2. ``topowrestle fsm build --moves shared/moves --moves SNAPSHOT --out TMP`` runs as a subprocess (its
-   own process group, ``nice`` ``rebuild_nice``, one BLAS thread per worker): the event loop only
-   reads its output lines, which become the job's log and progress (``[k/n] move``), and match ticks
-   keep the CPU first;
+   own process group, ``nice`` ``rebuild_nice``, one BLAS thread per worker) with ``--progress json``:
+   the event loop only reads its progress records (``topowrestle.fsm.progress``, one JSON object per
+   line), which become the job's progress (``done`` / ``total``) and its log (their text lines), and
+   match ticks keep the CPU first;
 3. on success ``install(TMP, dirs)`` loads the new FSM — fresh with respect to the files it was built
    from — and swaps it in for new matches (``GameServer.install_fsm``). Any failure (the build refuses
    a move, times out after ``rebuild_timeout_s``, the file does not load) fails the job with the
@@ -19,7 +20,6 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import os
-import re
 import secrets
 import shutil
 import signal
@@ -31,13 +31,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from topowrestle.editor.library import MoveLibrary
+from topowrestle.fsm import progress as build_progress
 from topowrestle.match.settings import Settings
 
 #: How many log lines a job keeps (the newest), and how many finished jobs are kept for polling.
 LOG_LINES = 200
 KEPT_JOBS = 8
-_PLANNED = re.compile(r"\[(\d+)/(\d+)\]")
-_TOTAL = re.compile(r"building the FSM from (\d+) moves")
 
 #: Loads a built FSM file (built from these move directories) and puts it in service; the move names
 #: it offers now. Raises to refuse it.
@@ -66,19 +65,31 @@ class RebuildJob:
     moves: list[str] = field(default_factory=list)  # the catalogue once it succeeded
     user_moves: list[str] = field(default_factory=list)  # the user moves it was built with
     finished_at: float | None = None
+    build_error: str | None = None  # the build's own reason when it failed (its ``error`` record)
 
     def add_line(self, line: str) -> None:
+        """Keep one line of text in the log (the newest ``LOG_LINES``)."""
         line = line.rstrip()
-        if not line:
+        if line:
+            self.log.append(line)
+            del self.log[:-LOG_LINES]
+
+    def add_output(self, line: str) -> None:
+        """One line of the build's output: a progress record (``fsm.progress``) updates the counts and
+        is logged as its text; anything else (a warning, a traceback) is logged as it is."""
+        record = build_progress.decode(line)
+        if record is None:
+            self.add_line(line)
             return
-        if line.startswith("wrote "):
-            line = "wrote the new FSM"  # (to a temporary file: its path means nothing to the editor)
-        self.log.append(line)
-        del self.log[:-LOG_LINES]
-        if match := _TOTAL.search(line):
-            self.total = int(match.group(1))
-        if match := _PLANNED.search(line):
-            self.done, self.total = int(match.group(1)), int(match.group(2))
+        event = record["event"]
+        if event == "start":
+            self.total = int(record["moves"])
+        elif event == "planned":
+            self.done, self.total = int(record["done"]), int(record["total"])
+        elif event == "error":
+            self.build_error = str(record["message"])
+        # (the file is written to a temporary path: its name means nothing to the editor)
+        self.add_line("wrote the new FSM" if event == "wrote" else build_progress.describe(record))
 
     def finish(self, error: str | None = None) -> None:
         self.state = "failed" if error else "succeeded"
@@ -164,7 +175,7 @@ class Rebuilder:
 
     async def _build(self, job: RebuildJob, dirs: tuple[Path, ...], out: Path) -> None:
         command = [sys.executable, "-m", "topowrestle", "fsm", "build", "--out", str(out),
-                   "--jobs", str(self.settings.rebuild_jobs)]
+                   "--jobs", str(self.settings.rebuild_jobs), "--progress", "json"]
         for directory in dirs:
             command += ["--moves", str(directory)]
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
@@ -175,12 +186,10 @@ class Rebuilder:
             start_new_session=True,  # its own process group: a kill reaches the pool workers too
             preexec_fn=(lambda: os.nice(niceness)) if niceness else None)
         async for raw in self._proc.stdout:
-            job.add_line(raw.decode(errors="replace"))
+            job.add_output(raw.decode(errors="replace"))
         code = await self._proc.wait()
         if code != 0:
-            said = next((line for line in reversed(job.log) if "fsm build:" in line), None)
-            reason = said.split("fsm build:", 1)[1].strip() if said else f"the FSM build exited with {code}"
-            raise RuntimeError(reason)
+            raise RuntimeError(job.build_error or f"the FSM build exited with {code}")
 
     def _kill(self) -> None:
         proc, self._proc = self._proc, None

@@ -13,12 +13,13 @@
 The design and file format are documented in ``docs/fsm.md``.
 """
 
-from topowrestle.fsm.relation import ENGAGE_DISTANCE, FACING_ANGLE, RELATIONS, relation
+from topowrestle.control.move_format import RELATIONS
+from topowrestle.fsm.relation import ENGAGE_DISTANCE, FACING_ANGLE, relation
 from topowrestle.fsm.routes import Route, incidence_matrix, route_writhes, skeleton_routes, tangle_list
-from topowrestle.fsm.runtime import Fsm, Location, load_fsm
+from topowrestle.fsm.runtime import Fsm, Location, Where, load_fsm
 from topowrestle.fsm.store import DEFAULT_FSM_PATH, FsmError
 
 __all__ = [
-    "DEFAULT_FSM_PATH", "ENGAGE_DISTANCE", "FACING_ANGLE", "RELATIONS", "Fsm", "FsmError", "Location", "Route",
+    "DEFAULT_FSM_PATH", "ENGAGE_DISTANCE", "FACING_ANGLE", "RELATIONS", "Fsm", "FsmError", "Location", "Route", "Where",
     "incidence_matrix", "load_fsm", "relation", "route_writhes", "skeleton_routes", "tangle_list",
 ]

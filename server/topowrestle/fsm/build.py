@@ -29,9 +29,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -39,55 +37,18 @@ import numpy as np
 
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import Move, load_move
-from topowrestle.fsm.plan import THRESHOLD, BuildError, MovePlan, PlannedState, StateKey, linf, plan_move
+from topowrestle.fsm.nodes import Edge, Node
+from topowrestle.fsm.plan import THRESHOLD, BuildError, MovePlan, StateKey, linf, plan_move
+from topowrestle.fsm.progress import Progress, describe
 from topowrestle.fsm.relation import ENGAGE_DISTANCE, relation
 from topowrestle.fsm.routes import incidence_matrix, skeleton_routes
-from topowrestle.fsm.store import (
-    FsmError,
-    MovesDirs,
-    counter_flags,
-    document,
-    move_files,
-    moves_dirs,
-    source_hashes,
-)
-
-Progress = Callable[[str], None]
+from topowrestle.fsm.store import FsmError, MovesDirs, document, move_files, moves_dirs, source_hashes
 
 
 def tangle_label(move: Move, index: int) -> str:
     """A tangle as it appears in state names: ``attacker_chain>defender_chain`` and its writhe sign."""
     t = move.tangles[index]
     return f"{t.attacker_chain}>{t.defender_chain}{'+' if t.writhe >= 0 else '-'}"
-
-
-@dataclass
-class Node:
-    """A state of the machine: ``members`` move → the subset of its tangles held here (transit states:
-    the subset already secured); ``designed_for`` the moves whose designed state this is."""
-
-    id: str
-    relation: str
-    kind: str  # "untangled" | "intermediate" | "designed" | "transit"
-    tangles: tuple[str, ...]
-    state: PlannedState
-    members: dict[str, tuple[int, ...]] = field(default_factory=dict)
-    designed_for: list[str] = field(default_factory=list)
-    move: str | None = None  # transit states: their move
-    base: str | None = None  # transit states: the node they leave (fewer tangles) ...
-    toward: str | None = None  # ... and the node they lead to
-
-
-@dataclass(frozen=True)
-class Edge:
-    """A directed edge toward ``move``'s designed state; ``targets`` index ``move``'s tangles."""
-
-    source: str
-    target: str
-    move: str
-    kind: str  # "attack" | "counter"
-    targets: tuple[int, ...]
-    distance: float
 
 
 def _solve(work: tuple[str, str, str, bool]) -> MovePlan:
@@ -102,6 +63,11 @@ def _solve(work: tuple[str, str, str, bool]) -> MovePlan:
     return plan
 
 
+def _planned(done: int, total: int, plan: MovePlan) -> dict:
+    return {"event": "planned", "done": done, "total": total, "move": plan.move, "states": len(plan.states),
+            "seconds": round(plan.seconds, 3)}
+
+
 def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: int,
              progress: Progress, careful: bool = False) -> list[MovePlan]:
     """Plan every move, ``jobs`` processes at a time; results in ``names`` order (deterministic)."""
@@ -111,7 +77,7 @@ def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: 
         plans = []
         for k, item in enumerate(work, start=1):
             plans.append(_solve(item))
-            progress(f"  [{k}/{len(work)}] {item[2]}: {len(plans[-1].states)} states in {plans[-1].seconds:.1f} s")
+            progress(_planned(k, len(work), plans[-1]))
         return plans
     # Workers get one BLAS thread each: two processes on two cores beat threads inside one solve.
     saved = {k: os.environ.get(k) for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")}
@@ -121,7 +87,7 @@ def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: 
             plans = []
             for k, plan in enumerate(pool.map(_solve, work), start=1):
                 plans.append(plan)
-                progress(f"  [{k}/{len(work)}] {plan.move}: {len(plan.states)} states in {plan.seconds:.1f} s")
+                progress(_planned(k, len(work), plan))
             return plans
     finally:
         for key, value in saved.items():
@@ -134,8 +100,9 @@ def plan_all(skeleton_path: Path, moves_dir: MovesDirs, names: list[str], jobs: 
 class Graph:
     """Merging and edges over the planned states of all moves (steps 2–4 of the module docstring)."""
 
-    def __init__(self, skeleton: Skeleton, moves: dict[str, Move], counters: set[str]) -> None:
-        self.skeleton, self.moves, self.counters = skeleton, moves, counters
+    def __init__(self, skeleton: Skeleton, moves: dict[str, Move]) -> None:
+        self.skeleton, self.moves = skeleton, moves
+        self.counters = {name for name, move in moves.items() if move.counter}
         self.nodes: dict[str, Node] = {}
         self.edges: dict[tuple[str, str, str], Edge] = {}
         self.where: dict[tuple[str, StateKey], str] = {}  # (move, state key) → node id
@@ -161,7 +128,8 @@ class Graph:
             node = None if plan.careful and labels else self._merge_target(rel, labels, state.L, plan.move)
             if node is None:
                 name = f"{rel}:{'+'.join(labels) if labels else 'untangled'}"
-                node = Node(self._new_id(name), rel, "untangled" if not labels else "intermediate", labels, state)
+                node = Node(self._new_id(name), rel, "untangled" if not labels else "intermediate", labels,
+                            state.posture.q_att, state.posture.q_def, state.L)
                 self.nodes[node.id] = node
             node.members[plan.move] = key.subset
             if len(key.subset) == K:
@@ -171,9 +139,11 @@ class Graph:
         transits = sorted((k for k in plan.states if k.transit), key=lambda k: (len(k.subset), k.subset, k.upper,
                                                                                 k.transit))
         for number, key in enumerate(transits, start=1):
+            state = plan.states[key]
             node = Node(self._new_id(f"{rel}:{plan.move}~{number}"), rel, "transit",
-                        tuple(sorted(tangle_label(move, i) for i in key.subset)), plan.states[key],
-                        move=plan.move, base=self.where[(plan.move, StateKey(key.subset))],
+                        tuple(sorted(tangle_label(move, i) for i in key.subset)), state.posture.q_att,
+                        state.posture.q_def, state.L, move=plan.move,
+                        base=self.where[(plan.move, StateKey(key.subset))],
                         toward=self.where[(plan.move, StateKey(key.upper))])
             node.members[plan.move] = key.subset
             self.nodes[node.id] = node
@@ -189,13 +159,13 @@ class Graph:
         for node in self.nodes.values():
             if node.kind == "transit" or node.relation != rel or node.tangles != labels or move in node.members:
                 continue
-            d = linf(node.state.L, L)
+            d = linf(node.tangle_list, L)
             if d < best_d:
                 best, best_d = node, d
         return best
 
     def _add_edge(self, move: str, kind: str, source: str, target: str, targets: tuple[int, ...]) -> None:
-        d = linf(self.nodes[source].state.L, self.nodes[target].state.L)
+        d = linf(self.nodes[source].tangle_list, self.nodes[target].tangle_list)
         self.edges.setdefault((source, target, move), Edge(source, target, move, kind, tuple(targets), d))
 
     # ------------------------------------------------------------------ step 3: checks
@@ -226,14 +196,13 @@ class Graph:
         for name in sorted(self.counters):
             move = self.moves[name]
             entries = [node for node in self.nodes.values() if name in node.members and name not in node.designed_for]
-            entry_lists = np.array([node.state.L for node in entries])
+            entry_lists = np.array([node.tangle_list for node in entries])
             for node in list(self.nodes.values()):
                 if node.kind == "untangled" or name in node.members:
                     continue
-                posture = node.state.posture
-                if relation(self.skeleton, posture.q_def, posture.q_att) != move.start.relation:
+                if relation(self.skeleton, node.q_def, node.q_att) != move.start.relation:
                     continue
-                seen_from_b = node.state.L.reshape(n, n).T.ravel()
+                seen_from_b = node.tangle_list.reshape(n, n).T.ravel()
                 distances = np.abs(entry_lists - seen_from_b).max(axis=1)
                 best = int(np.argmin(distances))
                 if distances[best] < THRESHOLD:
@@ -249,18 +218,23 @@ class Graph:
         return out[0].targets if out else tuple(range(len(self.moves[move].tangles)))
 
 
-def _graph(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], plans: list[MovePlan]) -> Graph:
+def _graph(skeleton: Skeleton, moves: dict[str, Move], plans: list[MovePlan]) -> Graph:
     """The merged states and edges of ``plans`` (steps 2–3), not yet checked."""
-    graph = Graph(skeleton, moves, counters)
+    graph = Graph(skeleton, moves)
     for plan in plans:
         graph.add_plan(plan)
     return graph
 
 
-def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress: Progress = print) -> dict:
+def _print(record: dict) -> None:
+    print(describe(record), flush=True)
+
+
+def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress: Progress = _print) -> dict:
     """Build the FSM document (``store`` format) from the skeleton and move files. Deterministic.
 
-    ``moves_dir``: one directory or several (built-in and user moves); a name in two is a ``BuildError``."""
+    ``moves_dir``: one directory or several (built-in and user moves); a name in two is a ``BuildError``.
+    ``progress`` receives the build's records (``fsm.progress``; default: printed as text)."""
     started = time.perf_counter()
     skeleton = load_skeleton(skeleton_path)
     try:
@@ -273,21 +247,22 @@ def build_fsm(skeleton_path: Path, moves_dir: MovesDirs, jobs: int = 2, progress
     far = [m.name for m in moves.values() if m.start.distance > ENGAGE_DISTANCE]
     if far:
         raise BuildError(f"moves starting farther than ENGAGE_DISTANCE = {ENGAGE_DISTANCE} m: {far}")
-    counters = counter_flags(moves_dir, moves)
-    progress(f"building the FSM from {len(moves)} moves ({len(counters)} counters), {jobs} job(s)")
+    progress({"event": "start", "moves": len(moves), "counters": sum(m.counter for m in moves.values()),
+              "jobs": jobs})
     plans = plan_all(skeleton_path, moves_dir, sorted(moves), jobs, progress)
-    graph = _graph(skeleton, moves, counters, plans)
+    graph = _graph(skeleton, moves, plans)
     retune = sorted(graph.rule_breakers())
     if retune:  # once more for those, with a margin into the merged untangled state (plan_move, careful)
-        progress(f"  planning again with transit states into the untangled state: {', '.join(retune)}")
+        progress({"event": "replan", "moves": retune})
         again = {p.move: p for p in plan_all(skeleton_path, moves_dir, retune, jobs, lambda _: None, careful=True)}
         plans = [again.get(p.move, p) for p in plans]
-        graph = _graph(skeleton, moves, counters, plans)
+        graph = _graph(skeleton, moves, plans)
     graph.check()
     graph.add_counters()
-    doc = document(skeleton, moves, counters, graph, source_hashes(skeleton_path, moves_dir))
+    doc = document(skeleton, moves, graph.nodes.values(), graph.edges.values(),
+                   source_hashes(skeleton_path, moves_dir))
     shared = sum(1 for node in graph.nodes.values() if len(node.members) > 1 and node.kind != "untangled")
-    progress(f"  {len(graph.nodes)} states ({shared} shared by several moves), {len(graph.edges)} edges, "
-             f"{sum(e.kind == 'counter' for e in graph.edges.values())} counter edges, "
-             f"{time.perf_counter() - started:.1f} s")
+    progress({"event": "built", "states": len(graph.nodes), "shared": shared, "edges": len(graph.edges),
+              "counter_edges": sum(e.kind == "counter" for e in graph.edges.values()),
+              "seconds": round(time.perf_counter() - started, 3)})
     return doc

@@ -15,20 +15,29 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from topowrestle.control.moves import MOVES_DIR, MoveError
     from topowrestle.fsm.build import build_fsm
     from topowrestle.fsm.plan import BuildError
+    from topowrestle.fsm.progress import describe, encode
     from topowrestle.fsm.store import write_fsm
 
-    def progress(line: str) -> None:
-        if not args.quiet:
-            print(line, flush=True)
+    mode = "none" if args.quiet else args.progress
+
+    def progress(record: dict) -> None:
+        if mode == "json":
+            print(encode(record), flush=True)
+        elif mode == "text":
+            print(describe(record), flush=True)
 
     try:
         doc = build_fsm(Path(args.skeleton or DEFAULT_SKELETON_PATH), args.moves or [MOVES_DIR], args.jobs,
                         progress)
-    except (BuildError, MoveError) as exc:
-        print(f"topowrestle fsm build: {exc}", file=sys.stderr)
+    except (BuildError, MoveError, FsmError) as exc:
+        failure = {"event": "error", "message": str(exc)}
+        if mode == "json":
+            progress(failure)  # (the record says it: no second copy on standard error)
+        else:
+            print(describe(failure), file=sys.stderr)
         return 1
     path = write_fsm(doc, args.out)
-    progress(f"wrote {path}")
+    progress({"event": "wrote", "path": str(path)})
     return 0
 
 
@@ -75,7 +84,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                        help="moves directory, repeat for several, e.g. shared/moves and a user library "
                             "(default: shared/moves)")
     build.add_argument("--skeleton", type=Path, help="skeleton file (default: shared/skeleton.json)")
-    build.add_argument("--quiet", action="store_true", help="no progress output")
+    build.add_argument("--progress", choices=("text", "json", "none"), default="text",
+                       help="progress on standard output: text lines, one JSON record per line "
+                            "(topowrestle.fsm.progress), or none (default: %(default)s)")
+    build.add_argument("--quiet", action="store_true", help="no progress output (as --progress none)")
     build.set_defaults(func=_cmd_build)
 
     show = sub.add_parser("show", help="draw the FSM (states by their tangles, edges by move)")

@@ -23,12 +23,11 @@ import numpy as np
 from topowrestle.body import Skeleton
 
 #: Roots (pelvis centres) farther apart than this, in metres, are not engaged. Every move starts at
-#: 0.2–1.5 m (``shared/moves``); ours start within 0.5 m and the builder checks they are engaged.
+#: ``move_format.DISTANCE`` (0.2–1.5 m); ours start within 0.5 m and the builder checks they are engaged.
 ENGAGE_DISTANCE = 0.9
 #: A faces B when its heading is within this angle (radians) of the direction to B's root. Holds turn
 #: the attacker's root by up to ~45° (side holds); 75° leaves room without counting a sideways stance.
 FACING_ANGLE = math.radians(75.0)
-RELATIONS = ("behind", "front", "left", "right")
 _COS_FACING = math.cos(FACING_ANGLE)
 
 

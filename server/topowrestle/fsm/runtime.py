@@ -1,12 +1,16 @@
 """The FSM at run time (paper §4.3–4.4): where the two bodies are, what each player may launch, and
 what the attacker should track next. Pure numpy; the only I/O is loading the built file.
 
-Per tick the match calls ``locate`` (two 10 × 20 matmuls for the route writhes S T Sᵀ, then one L∞
-over the nodes of the current relation, ~10 numpy calls) and, during an attack, ``next_tangles`` /
-``progress`` (the same plus a projection on the next edge).
+Per tick the match makes one query per phase, each computing the tangle list (route writhes S T Sᵀ,
+two 10 × 20 matmuls) once: in the free phase ``locate_pair`` (both seats' views: the tangle list of
+T_ba = T_abᵀ is the transposed route-writhe matrix, no second product), during an attack ``where``
+(the nearest node of the relation, the attack's position on its own path, its progress, the next
+tangles, switches and counters — ~20 numpy calls). The single-purpose queries (``locate``,
+``progress``, ``next_tangles``, ``switches``, ...) answer one question each, for tools and tests.
 
 Orientation: every ``T_ab`` is the full-body writhe matrix (n_seg, n_seg) with rows the segments of
-wrestler A — the attacker, or the one who would attack — and columns those of B.
+wrestler A — the attacker, or the one who would attack — and columns those of B. States and edges are
+the builder's typed ``Node`` / ``Edge`` (``fsm.nodes``).
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ import numpy as np
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import Move, MoveError, parse_move
 from topowrestle.control.tasks import Tangle
-from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm
+from topowrestle.fsm.nodes import Edge, Node
+from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm, stored_move_fields
 
 
 @dataclass(frozen=True)
@@ -31,6 +36,36 @@ class Location:
 
     node: str | None
     distance: float
+
+
+@dataclass(frozen=True)
+class Where:
+    """One tick of an attack, from one tangle list (``Fsm.where``).
+
+    ``location``: the nearest node of the current relation (as ``locate``); ``path_node``: the nearest
+    node of the attack's own path; ``progress`` 0..1 along that path to the designed state;
+    ``tangles``: what the attacker should track now; ``switches``: the moves it can switch to from the
+    state it has secured; ``counters``: the counter moves the defender may launch from ``location``."""
+
+    location: Location
+    path_node: str
+    progress: float
+    tangles: tuple[Tangle, ...]
+    switches: tuple[str, ...]
+    counters: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class _Position:
+    """Where a tangle list stands on one move's path: the nearest of its nodes ``i`` (local index), the
+    next node ``j`` toward the designed state (None once there) with that edge's ``targets``, and the
+    fraction ``f`` ∈ [0, 1] of the way from i to j."""
+
+    path: _MovePath
+    i: int
+    j: int | None
+    targets: tuple[int, ...]
+    f: float
 
 
 @dataclass(frozen=True)
@@ -67,56 +102,57 @@ class Fsm:
         self.skeleton = skeleton or load_skeleton()
         try:
             self._load(doc)
-        except (KeyError, TypeError, ValueError, IndexError, MoveError) as exc:
+        except (KeyError, TypeError, ValueError, IndexError, StopIteration, MoveError) as exc:
             raise FsmError(f"malformed FSM file: {exc!r}") from exc
 
     def _load(self, doc: dict) -> None:
         sk = self.skeleton
         self.threshold = float(doc["threshold"])
         self.routes = tuple(r["name"] for r in doc["routes"])
+        self._n_routes = len(self.routes)
         self.S = np.zeros((len(doc["routes"]), sk.n_segments))
         for r, route in enumerate(doc["routes"]):
             self.S[r, [sk.segment_index[s] for s in route["segments"]]] = route["signs"]
-        self._moves = {name: parse_move(entry["move"], sk) for name, entry in doc["moves"].items()}
-        self._counter_moves = {name for name, entry in doc["moves"].items() if entry["counter"]}
-        self.nodes: dict[str, dict] = {n["id"]: n for n in doc["nodes"]}
+        self._moves = {name: parse_move(stored_move_fields(entry), sk) for name, entry in doc["moves"].items()}
+        self.nodes: dict[str, Node] = {node.id: node for node in map(Node.from_dict, doc["nodes"])}
         self.node_ids = tuple(self.nodes)
         index = {nid: k for k, nid in enumerate(self.node_ids)}
-        self.lists = np.array([n["tangle_list"] for n in doc["nodes"]], float)  # (n_nodes, n_routes²)
-        if self.lists.shape[1] != len(self.routes) ** 2:
+        self.lists = np.array([node.tangle_list for node in self.nodes.values()], float)  # (n_nodes, n_routes²)
+        if self.lists.shape[1] != self._n_routes ** 2:
             raise ValueError("tangle lists do not match the routes")
-        self.edges: list[dict] = doc["edges"]
-        relations = np.array([n["relation"] for n in doc["nodes"]])
+        self.edges: list[Edge] = [Edge.from_dict(e) for e in doc["edges"]]
+        relations = np.array([node.relation for node in self.nodes.values()])
         self._by_relation = {rel: (np.flatnonzero(relations == rel), self.lists[relations == rel])
                              for rel in sorted(set(relations))}
         self._attacks = {nid: self._launchable(node) for nid, node in self.nodes.items()}
         self._counters: dict[str, list[str]] = {nid: [] for nid in self.nodes}
         for e in self.edges:
-            if e["kind"] == "counter" and e["move"] not in self._counters[e["from"]]:
-                self._counters[e["from"]].append(e["move"])
+            if e.kind == "counter" and e.move not in self._counters[e.source]:
+                self._counters[e.source].append(e.move)
         for names in self._counters.values():
             names.sort()
         self._paths = {name: self._path(name, index) for name in self._moves}
 
-    def _launchable(self, node: dict) -> list[str]:
+    def _launchable(self, node: Node) -> list[str]:
         """Moves A may launch here: every move with this state on its way (not at its designed state);
         counters only once under way (from untangled they are launched only as counters)."""
-        if node["kind"] == "transit":  # between two states: what the secured (base) state allows, and its own move
-            names = {node["move"], *self._launchable(self.nodes[node["base"]])}
+        if node.kind == "transit":  # between two states: what the secured (base) state allows, and its own move
+            assert node.move is not None and node.base is not None
+            names = {node.move, *self._launchable(self.nodes[node.base])}
         else:
-            names = {m for m in node["members"] if m not in node["designed_for"]}
-        if node["kind"] == "untangled":
-            names -= self._counter_moves
+            names = {m for m in node.members if m not in node.designed_for}
+        if node.kind == "untangled":
+            names -= {m for m in names if self._moves[m].counter}
         return sorted(names)
 
     def _path(self, name: str, index: dict[str, int]) -> _MovePath:
-        local_ids = [nid for nid in self.node_ids if name in self.nodes[nid]["members"]]
+        local_ids = [nid for nid in self.node_ids if name in self.nodes[nid].members]
         local = {nid: k for k, nid in enumerate(local_ids)}
         lists = self.lists[[index[n] for n in local_ids]]
-        edges = [(local[e["from"]], local[e["to"]], tuple(e["targets"])) for e in self.edges
-                 if e["move"] == name and e["kind"] == "attack"]
-        start = next(k for k, nid in enumerate(local_ids) if self.nodes[nid]["kind"] == "untangled")
-        goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid]["designed_for"])
+        edges = [(local[e.source], local[e.target], e.targets) for e in self.edges
+                 if e.move == name and e.kind == "attack"]
+        start = next(k for k, nid in enumerate(local_ids) if self.nodes[nid].kind == "untangled")
+        goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid].designed_for)
         to_goal = _hops(len(local_ids), [(b, a) for a, b, _ in edges], goal)
         ahead: dict[int, list[tuple[int, tuple[int, ...], np.ndarray, float]]] = {k: [] for k in local.values()}
         for a, b, targets in edges:
@@ -126,20 +162,39 @@ class Fsm:
         return _MovePath(np.array([index[n] for n in local_ids]), lists,
                          _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, ahead)
 
-    # ------------------------------------------------------------------ queries
+    # ------------------------------------------------------------------ per-tick queries
     def tangle_list(self, T_ab: np.ndarray) -> np.ndarray:
         """The tangle list (n_routes²,) of a full-body writhe matrix T_ab (n_seg, n_seg)."""
         return (self.S @ T_ab @ self.S.T).ravel()
 
-    def locate(self, T_ab: np.ndarray, rel: str | None) -> Location:
-        """The nearest node of relation ``rel`` (L∞ over the tangle list) within the threshold."""
+    def _locate(self, L: np.ndarray, rel: str | None) -> Location:
         if rel is None or rel not in self._by_relation:
             return Location(None, math.inf)
         indices, lists = self._by_relation[rel]
-        distances = np.abs(lists - self.tangle_list(T_ab)).max(axis=1)
+        distances = np.abs(lists - L).max(axis=1)
         k = int(distances.argmin())
         d = float(distances[k])
         return Location(self.node_ids[indices[k]] if d < self.threshold else None, d)
+
+    def locate(self, T_ab: np.ndarray, rel: str | None) -> Location:
+        """The nearest node of relation ``rel`` (L∞ over the tangle list) within the threshold."""
+        return self._locate(self.tangle_list(T_ab), rel)
+
+    def locate_pair(self, T_ab: np.ndarray, rel_ab: str | None, rel_ba: str | None) -> tuple[Location, Location]:
+        """``locate`` for both would-be attackers at once: A (``T_ab``, A's relation to B) and B (T_ba =
+        T_abᵀ, B's relation to A). One S T Sᵀ: the tangle list of T_abᵀ is the transposed route matrix."""
+        L = self.tangle_list(T_ab)
+        n = self._n_routes
+        return self._locate(L, rel_ab), self._locate(L.reshape(n, n).T.ravel(), rel_ba)
+
+    def where(self, name: str, T_ab: np.ndarray, rel: str | None) -> Where:
+        """Everything the match needs in one tick of the attack ``name`` (``T_ab`` attacker × defender,
+        ``rel`` the attacker's relation to the defender), from one tangle list. See ``Where``."""
+        L = self.tangle_list(T_ab)
+        location = self._locate(L, rel)
+        pos = self._position(name, L)
+        return Where(location, self.node_ids[pos.path.nodes[pos.i]], self._progress(pos), self._next(name, pos),
+                     self._switches(name, pos), tuple(self.counters(location.node)))
 
     def attacks(self, node: str | None) -> list[str]:
         """Moves A may launch as the attacker from ``node`` ([] for None)."""
@@ -162,59 +217,67 @@ class Fsm:
         return tuple(sorted(self._moves))
 
     def is_counter(self, name: str) -> bool:
-        return name in self._counter_moves
+        return name in self._moves and self._moves[name].counter
 
-    def _position(self, name: str, T_ab: np.ndarray) -> tuple[_MovePath, int, int | None, tuple[int, ...], float]:
-        """Where T_ab stands on ``name``'s path: the nearest of its nodes i, the next node j toward the
-        designed state (None once there) with that edge's targets, and the fraction f ∈ [0, 1] of the
-        way from i to j (projection of the tangle list on the edge). ~8 numpy calls."""
+    # ------------------------------------------------------------------ an attack's own path
+    def _position(self, name: str, L: np.ndarray) -> _Position:
+        """Where the tangle list L stands on ``name``'s path (``_Position``): the projection of L on the
+        edge toward the designed state. ~8 numpy calls."""
         if name not in self._paths:
             self.move(name)  # raises FsmError
         path = self._paths[name]
-        L = self.tangle_list(T_ab)
         distances = np.abs(path.lists - L).max(axis=1)
         i = int(distances.argmin())
         ahead = path.ahead[i]
         if not ahead:  # the designed state (or, for a broken build, a dead end: treat as arrived)
-            return path, i, None, (), 1.0 if path.to_goal[i] == 0 else 0.0
+            return _Position(path, i, None, (), 1.0 if path.to_goal[i] == 0 else 0.0)
         # Among the next states, aim at the one the bodies are already closest to (ties: lowest index).
         j, targets, vector, norm2 = min(ahead, key=lambda a: (distances[a[0]], a[0])) if len(ahead) > 1 else ahead[0]
         f = float((L - path.lists[i]) @ vector) / norm2
-        return path, i, j, targets, min(1.0, max(0.0, f))
+        return _Position(path, i, j, targets, min(1.0, max(0.0, f)))
+
+    @staticmethod
+    def _progress(pos: _Position) -> float:
+        if pos.j is None:
+            return pos.f
+        done = float(pos.path.from_start[pos.i])
+        return min(1.0, (done + pos.f) / (done + float(pos.path.to_goal[pos.i])))
+
+    def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
+        move = self._moves[name]
+        return move.tangles if pos.j is None else tuple(move.tangles[k] for k in pos.targets)
+
+    def _secured(self, pos: _Position) -> Node:
+        """The state an attack at ``pos`` has secured: its path node, or a transit state's base."""
+        node = self.nodes[self.node_ids[pos.path.nodes[pos.i]]]
+        if node.kind == "transit":
+            assert node.base is not None
+            return self.nodes[node.base]
+        return node
+
+    def _switches(self, name: str, pos: _Position) -> tuple[str, ...]:
+        return tuple(sorted(m for m in self._secured(pos).members if m != name))
 
     def progress(self, name: str, T_ab: np.ndarray) -> float:
         """0..1 along ``name``'s path from the untangled state to its designed state: (hops from the
         untangled node to the nearest node + the fraction of the next edge) / (that path's length)."""
-        path, i, j, _, f = self._position(name, T_ab)
-        if j is None:
-            return f
-        done = float(path.from_start[i])
-        return min(1.0, (done + f) / (done + float(path.to_goal[i])))
+        return self._progress(self._position(name, self.tangle_list(T_ab)))
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """What the attacker should track now: the next edge's targets (the move's tangles of the state
         the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        move = self.move(name)
-        _, _, j, targets, _ = self._position(name, T_ab)
-        if j is None:
-            return move.tangles
-        return tuple(move.tangles[k] for k in targets)
+        return self._next(name, self._position(name, self.tangle_list(T_ab)))
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
-        path, i, _, _, _ = self._position(name, T_ab)
-        return self.node_ids[path.nodes[i]]
-
-    def _secured(self, name: str, T_ab: np.ndarray) -> dict:
-        """The state the attack ``name`` has secured: its path node, or a transit state's base."""
-        node = self.nodes[self.path_node(name, T_ab)]
-        return self.nodes[node["base"]] if node["kind"] == "transit" else node
+        pos = self._position(name, self.tangle_list(T_ab))
+        return self.node_ids[pos.path.nodes[pos.i]]
 
     def switches(self, name: str, T_ab: np.ndarray) -> list[str]:
         """(extra) The moves the attack ``name`` can switch to from where it stands (``switch`` is not
         None for each), sorted. Prefer this to ``attacks(locate(...))`` during an attack: it follows
         the attack's own path."""
-        return sorted(m for m in self._secured(name, T_ab)["members"] if m != name)
+        return list(self._switches(name, self._position(name, self.tangle_list(T_ab))))
 
     def switch(self, from_name: str, to_name: str, T_ab: np.ndarray) -> tuple[Tangle, ...] | None:
         """Switch the attack from ``from_name`` to ``to_name`` (§4.4: "the attack can be switched in
@@ -225,11 +288,11 @@ class Fsm:
         otherwise ``to_name``'s versions of the tangles already held there — what the attacker keeps
         (() from the untangled state)."""
         self.move(to_name)
-        node = self._secured(from_name, T_ab)
-        if to_name not in node["members"]:
+        node = self._secured(self._position(from_name, self.tangle_list(T_ab)))
+        if to_name not in node.members:
             return None
         target = self._moves[to_name]
-        return tuple(target.tangles[k] for k in node["members"][to_name])
+        return tuple(target.tangles[k] for k in node.members[to_name])
 
 
 def load_fsm(path: str | Path | None = None, skeleton: Skeleton | None = None, moves_dir: MovesDirs = None) -> Fsm:

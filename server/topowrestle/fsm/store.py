@@ -6,15 +6,16 @@ Format (``"format": "topowrestle-fsm"``, ``"version": 1``), one JSON object::
      "sources": {"skeleton": sha256 of shared/skeleton.json, "moves": {name: sha256 of the move file}},
      "threshold": 0.5, "engage_distance": 0.9, "dof_names": [...],
      "routes": [{"name": "head-left_hand", "segments": [names...], "signs": [±1...]}, ...],   # 10
-     "moves": {name: {"move": <the move file's fields>, "counter": bool}},
+     "moves": {name: {"move": <the move file's fields but counter>, "counter": bool}},
      "nodes": [{"id", "relation", "kind", "tangles": [labels], "members": {move: [tangle indices]},
                 "designed_for": [moves], "move", "base", "toward" (transit states only),
                 "q_att": [dof], "q_def": [dof], "tangle_list": [100]}, ...],
      "edges": [{"from", "to", "move", "kind": "attack" | "counter", "targets": [tangle indices of move],
                 "distance": L∞ between the two nodes' tangle lists}, ...]}
 
-Tangle lists are row-major over (attacker route, defender route) in ``routes`` order. Floats are
-rounded to 6 decimals (1 µm, 1 µrad), so a rebuild from the same sources gives the same bytes. A file
+Nodes and edges are ``fsm.nodes.Node`` / ``Edge`` values (their JSON form is theirs). Tangle lists
+are row-major over (attacker route, defender route) in ``routes`` order. Floats are rounded to 6
+decimals (1 µm, 1 µrad), so a rebuild from the same sources gives the same bytes. A file
 whose ``sources`` do not match the files now on disk is stale: ``read_fsm`` refuses it.
 """
 
@@ -22,25 +23,21 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from topowrestle import SHARED_DIR
 from topowrestle.body import DEFAULT_SKELETON_PATH, Skeleton
 from topowrestle.control.moves import MOVES_DIR, Move
 from topowrestle.files import write_atomically
+from topowrestle.fsm.nodes import Edge, Node
 from topowrestle.fsm.plan import THRESHOLD
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.routes import skeleton_routes
 
-if TYPE_CHECKING:
-    from topowrestle.fsm.build import Graph
-
 FSM_FORMAT = "topowrestle-fsm"
 FSM_VERSION = 1
 DEFAULT_FSM_PATH = SHARED_DIR / "fsm.json"
-DIGITS = 6
 
 
 class FsmError(ValueError):
@@ -83,44 +80,28 @@ def source_hashes(skeleton_path: Path | None = None, moves_dir: MovesDirs = None
             "moves": {name: _sha256(p) for name, p in move_files(moves_dir).items()}}
 
 
-def counter_flags(moves_dir: MovesDirs, moves: dict[str, Move]) -> set[str]:
-    """Names of the moves whose file says ``"counter": true`` (an FSM-only field ``parse_move`` ignores)."""
-    flagged = set()
-    files = move_files(moves_dir)
-    for name in moves:
-        value = json.loads(files[name].read_text()).get("counter", False)
-        if not isinstance(value, bool):
-            raise FsmError(f"{name}.json: counter must be true or false, got {value!r}")
-        if value:
-            flagged.add(name)
-    return flagged
+def document(skeleton: Skeleton, moves: dict[str, Move], nodes: Iterable[Node], edges: Iterable[Edge],
+             sources: dict) -> dict:
+    """The file's JSON object from a built machine. A move's entry is its file's fields with its
+    ``counter`` flag beside them (``{"move": ..., "counter": bool}``)."""
+    def entry(move: Move) -> dict:
+        fields = move.to_dict()
+        fields.pop("counter", None)
+        return {"move": fields, "counter": move.counter}
 
-
-def _round(values) -> list[float]:
-    return [round(float(v), DIGITS) + 0.0 for v in values]  # + 0.0 turns −0.0 into 0.0
-
-
-def document(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], graph: Graph, sources: dict) -> dict:
-    """The file's JSON object from a built graph."""
-    nodes = []
-    for node in graph.nodes.values():
-        item = {"id": node.id, "relation": node.relation, "kind": node.kind, "tangles": list(node.tangles),
-                "members": {m: list(s) for m, s in node.members.items()}, "designed_for": node.designed_for}
-        if node.kind == "transit":
-            item.update(move=node.move, base=node.base, toward=node.toward)
-        posture = node.state.posture
-        item.update(q_att=_round(posture.q_att), q_def=_round(posture.q_def), tangle_list=_round(node.state.L))
-        nodes.append(item)
-    edges = [{"from": e.source, "to": e.target, "move": e.move, "kind": e.kind, "targets": list(e.targets),
-              "distance": round(e.distance, DIGITS)} for e in graph.edges.values()]
     return {
         "format": FSM_FORMAT, "version": FSM_VERSION, "sources": sources, "threshold": THRESHOLD,
         "engage_distance": ENGAGE_DISTANCE, "dof_names": list(skeleton.dof_names),
         "routes": [{"name": r.name, "segments": [skeleton.segment_names[s] for s in r.segments], "signs": list(r.signs)}
                    for r in skeleton_routes(skeleton)],
-        "moves": {name: {"move": moves[name].to_dict(), "counter": name in counters} for name in sorted(moves)},
-        "nodes": nodes, "edges": edges,
+        "moves": {name: entry(moves[name]) for name in sorted(moves)},
+        "nodes": [node.to_dict() for node in nodes], "edges": [edge.to_dict() for edge in edges],
     }
+
+
+def stored_move_fields(entry: dict) -> dict:
+    """A move entry of the file (``document``) as the move file's fields, ``counter`` included."""
+    return {**entry["move"], "counter": entry["counter"]}
 
 
 def write_fsm(doc: dict, path: Path | None = None) -> Path:

@@ -9,7 +9,7 @@ would attack, so seat 1's view of the free phase uses the transpose of seat 0's 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,10 +18,14 @@ import numpy as np
 from topowrestle.body import Skeleton
 from topowrestle.control.moves import Move
 from topowrestle.control.tasks import Tangle
+from topowrestle.fsm import Fsm, FsmError, load_fsm, relation
+
+#: Where wrestler A stands relative to B (``fsm.relation``): (skeleton, q_a, q_b) → relation or None.
+Relation = Callable[[Skeleton, np.ndarray, np.ndarray], str | None]
 
 
 class FsmUnavailableError(RuntimeError):
-    """No usable FSM (package missing, ``shared/fsm.json`` missing, stale or malformed)."""
+    """No usable FSM (``shared/fsm.json`` missing, stale or malformed)."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +59,7 @@ class AttackView:
 class Offers:
     """The FSM as the match sees it. Pure computation, no state between calls."""
 
-    def __init__(self, skeleton: Skeleton, fsm, relation) -> None:
+    def __init__(self, skeleton: Skeleton, fsm: Fsm, relation: Relation = relation) -> None:
         self.skeleton = skeleton
         self._fsm = fsm
         self._relation = relation
@@ -65,14 +69,10 @@ class Offers:
         """Load the built FSM (``shared/fsm.json`` by default) or raise ``FsmUnavailableError``; it must be
         fresh with respect to the move files of ``moves_dirs`` (default: ``shared/moves``)."""
         try:
-            from topowrestle.fsm import FsmError, load_fsm, relation
-        except ImportError as exc:
-            raise FsmUnavailableError(f"the FSM package is not available: {exc}") from exc
-        try:
             fsm = load_fsm(path, moves_dir=moves_dirs)
         except (FsmError, OSError, ValueError) as exc:
             raise FsmUnavailableError(str(exc)) from exc
-        return cls(skeleton, fsm, relation)
+        return cls(skeleton, fsm)
 
     def move(self, name: str) -> Move:
         return self._fsm.move(name)
@@ -83,32 +83,26 @@ class Offers:
 
     def is_counter(self, name: str) -> bool:
         """True for moves launched only as counters (by the defender, from a state under way)."""
-        return bool(self._fsm.is_counter(name))
+        return self._fsm.is_counter(name)
 
     def free(self, T_01: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> FreeView:
         """Offers in the free phase; ``T_01`` is the writhe matrix with seat 0's segments as rows."""
-        attacks: list[tuple[str, ...]] = []
-        nodes: list[str | None] = []
-        for T_ab, q_a, q_b in ((T_01, q0, q1), (T_01.T, q1, q0)):
-            location = self._fsm.locate(T_ab, self._relation(self.skeleton, q_a, q_b))
-            nodes.append(location.node)
-            attacks.append(tuple(self._fsm.attacks(location.node)) if location.node is not None else ())
-        return FreeView((attacks[0], attacks[1]), (nodes[0], nodes[1]))
+        seen = self._fsm.locate_pair(T_01, self._relation(self.skeleton, q0, q1), self._relation(self.skeleton, q1, q0))
+        nodes = (seen[0].node, seen[1].node)
+        return FreeView((tuple(self._fsm.attacks(nodes[0])), tuple(self._fsm.attacks(nodes[1]))), nodes)
 
     def start(self, move: str, T_ad: np.ndarray) -> tuple[Tangle, ...]:
         """The tangles to track when ``move`` is launched (T_ad: attacker rows)."""
         return tuple(self._fsm.next_tangles(move, T_ad))
 
     def attack(self, move: str, T_ad: np.ndarray, q_a: np.ndarray, q_d: np.ndarray) -> AttackView:
-        """Where the attack ``move`` stands (``T_ad`` attacker × defender)."""
-        location = self._fsm.locate(T_ad, self._relation(self.skeleton, q_a, q_d))
-        node = location.node
-        # Switches follow the attack's own path (the global nearest node also counts a limb's incidental
-        # contacts, so it can sit on another move's path while this attack is half-formed).
-        switches = tuple(self._fsm.switches(move, T_ad))
-        counters = tuple(self._fsm.counters(node)) if node is not None else ()
-        return AttackView(node, float(self._fsm.progress(move, T_ad)), tuple(self._fsm.next_tangles(move, T_ad)),
-                          switches, counters)
+        """Where the attack ``move`` stands (``T_ad`` attacker × defender): one ``Fsm.where`` query.
+
+        Switches follow the attack's own path (the global nearest node also counts a limb's incidental
+        contacts, so it can sit on another move's path while this attack is half-formed); counters are
+        those of the located node."""
+        where = self._fsm.where(move, T_ad, self._relation(self.skeleton, q_a, q_d))
+        return AttackView(where.location.node, where.progress, where.tangles, where.switches, where.counters)
 
     def switch(self, from_move: str, to_move: str, T_ad: np.ndarray) -> tuple[Tangle, ...] | None:
         """Tangles kept when switching mid-way, or None when the FSM has no such switch from here."""

@@ -20,7 +20,6 @@ import asyncio
 import contextlib
 import functools
 import logging
-import math
 import time
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -28,7 +27,8 @@ from typing import TYPE_CHECKING
 from starlette.websockets import WebSocket
 
 from topowrestle import __version__
-from topowrestle.control.moves import RELATIONS, Move
+from topowrestle.control import move_format
+from topowrestle.control.moves import Move
 from topowrestle.editor.library import SIGMA, parse_draft
 from topowrestle.editor.solver import SETTLE_TICKS, EditorSolver
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
@@ -50,7 +50,7 @@ if TYPE_CHECKING:
 log = logging.getLogger("topowrestle.net")
 
 EDITOR_WS_PATH = "/ws/editor"
-MAX_TANGLES = 6
+MAX_TANGLES = move_format.TANGLES[1]
 SEQ_MAX = 2**31 - 1
 
 
@@ -82,15 +82,16 @@ def editor_messages(skeleton: Skeleton) -> list[MessageSpec]:
 
 
 def editor_info(settings: Settings, skeleton: Skeleton) -> dict:
-    """What an editor needs to build its controls: chains and their segment counts, relations and every
-    slider's range (the move validator's), the rates. Sent in ``editor_welcome`` and ``GET /api/editor``."""
+    """What an editor needs to build its controls: the move format (``move_format.spec``: name rules,
+    relations, chains and their segment counts, ranges), every slider's range as a draft allows it
+    (the format's, the distance up to the FSM's engage distance, σ), the rates. Sent in
+    ``editor_welcome`` and ``GET /api/editor``."""
+    spec = move_format.spec(skeleton)
     return {
         "protocol": PROTOCOL_VERSION, "server_version": __version__, "ws": EDITOR_WS_PATH,
         "editor_hz": settings.editor_hz, "tick_hz": 1.0 / DT, "settle_ticks": SETTLE_TICKS,
-        "chains": {name: len(segments) for name, segments in skeleton.chains.items()},
-        "relations": list(RELATIONS),
-        "ranges": {"distance": [0.2, ENGAGE_DISTANCE], "writhe": [-3.0, 3.0], "center": [-0.5, 0.5],
-                   "density": [-math.pi / 4, math.pi / 4], "sigma": SIGMA, "tangles": [1, MAX_TANGLES]},
+        "format": spec, "chains": spec["chains"], "relations": spec["relations"],
+        "ranges": {**spec["ranges"], "distance": [move_format.DISTANCE[0], ENGAGE_DISTANCE], "sigma": SIGMA},
         "limits": {"max_message_bytes": settings.max_message_bytes, "rate_per_s": settings.editor_rate_per_s,
                    "idle_s": settings.editor_idle_s},
     }

@@ -1,7 +1,8 @@
 """HTTP routes and the websocket of the posture editor (shared/protocol.md §10).
 
-* ``GET /api/editor`` — chains, relations, slider ranges, rates (as ``editor_welcome``), the built-in
-  and user move names, the moves offered now and the latest rebuild job;
+* ``GET /api/editor`` — the move format, chains, relations, slider ranges, rates (as
+  ``editor_welcome``), the built-in and user move names, the moves offered now and the latest rebuild job;
+* ``GET /api/moves/format`` — the move format alone (``control.move_format.spec``);
 * ``GET /api/editor/moves`` — the user moves; ``POST /api/editor/moves`` — save one (``MoveLibrary``);
 * ``POST /api/editor/rebuild`` — start the FSM rebuild (202 + job; 409 while one runs);
   ``GET /api/editor/rebuild`` (latest job) and ``GET /api/editor/rebuild/{id}`` — poll it;
@@ -18,6 +19,7 @@ import json
 
 from fastapi import FastAPI, HTTPException, Request, WebSocket
 
+from topowrestle.control import move_format
 from topowrestle.editor.library import ERROR_STATUS, MAX_BODY_BYTES, LibraryError
 from topowrestle.editor.rebuild import RebuildError
 from topowrestle.net.editor import EDITOR_WS_PATH, EditorSession, editor_info
@@ -66,6 +68,10 @@ def add_editor_routes(app: FastAPI, game: GameServer) -> None:
         return {**editor_info(game.settings, game.logic.skeleton), "builtin": library.builtin_names(),
                 "user": library.user_names(), "offered": offered(), "fsm": game.logic.offers is not None,
                 "rebuild": latest.as_dict() if latest is not None else None}
+
+    @app.get("/api/moves/format")
+    def moves_format() -> dict:
+        return move_format.spec(game.logic.skeleton)
 
     @app.get("/api/editor/moves")
     def user_moves() -> dict:

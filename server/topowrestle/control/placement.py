@@ -1,0 +1,62 @@
+"""Where wrestlers stand: the start placement of each relation, and the kneeling escape's drags.
+
+The one table of both, read by the control layer (``Placement``, headless scenarios), the FSM builder
+(through ``Placement``) and the bots (``topowrestle.bots.brains``), so a bot walks to exactly the spot
+the FSM was built from.
+
+Frames: a wrestler's root frame has x forward (its heading), y to its left, z up; headings in radians,
+counter-clockwise seen from above; distances in metres between the two roots (pelvis centres).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from topowrestle.control.move_format import RELATIONS
+
+#: relation → (the attacker's offset direction in the defender's root frame (forward, left), the
+#: attacker's heading relative to the defender's): ``behind`` same heading, ``distance`` metres back;
+#: ``front`` facing it; ``left`` / ``right`` at its side, facing it.
+PLACEMENTS: dict[str, tuple[tuple[float, float], float]] = {
+    "behind": ((-1.0, 0.0), 0.0),
+    "front": ((1.0, 0.0), math.pi),
+    "left": ((0.0, 1.0), -math.pi / 2),
+    "right": ((0.0, -1.0), math.pi / 2),
+}
+assert tuple(PLACEMENTS) == RELATIONS  # one entry per relation of the move format
+
+#: The kneeling escape (paper §4.4, the rear choke: drop quickly to the knees, ducking the head forward
+#: and down out of the attacker's arm): (segment, fraction along it, offset in the defender's root
+#: frame — forward, left, up, metres), each reached over ``KNEEL_SECONDS``.
+KNEEL_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
+    ("pelvis_l", 0.0, (0.15, 0.0, -0.5)),
+    ("head", 0.5, (0.45, 0.0, -0.75)),
+)
+KNEEL_SECONDS = 0.35
+
+
+def attacker_root(relation: str, distance: float, defender: tuple[float, float, float]) -> tuple[float, float, float]:
+    """World (x, y, heading) of the attacker's root starting at ``relation``, ``distance`` metres from a
+    defender whose root is at ``defender`` = (x, y, heading). The heading is not wrapped."""
+    x, y, heading = defender
+    (forward, left), turn = PLACEMENTS[relation]
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy = c * forward - s * left, s * forward + c * left  # the offset direction in the world
+    return float(x + distance * dx), float(y + distance * dy), float(heading + turn)
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a move's attacker starts, relative to the defender's root frame."""
+
+    relation: str
+    distance: float
+
+    def attacker_root(self, defender_xy: np.ndarray, defender_heading: float) -> tuple[float, float, float]:
+        """World (x, y, heading) of the attacker's root for a defender at ``defender_xy``, facing
+        ``defender_heading`` (rad)."""
+        return attacker_root(self.relation, self.distance,
+                             (float(defender_xy[0]), float(defender_xy[1]), float(defender_heading)))
