@@ -13,7 +13,7 @@ import pytest
 
 from topowrestle.body import load_skeleton
 from topowrestle.control.duel import Duel, tangle_block
-from topowrestle.control.moves import MOVES_DIR, load_moves
+from topowrestle.control.moves import MOVES_DIR, MoveError, load_moves, parse_move
 from topowrestle.control.simulate import run_scenario, start_configurations
 from topowrestle.fsm import DEFAULT_FSM_PATH, FsmError, load_fsm, relation, tangle_list
 from topowrestle.fsm.build import build_fsm
@@ -36,6 +36,19 @@ def fsm(skeleton):
 def attacks_and_counters(fsm):
     attacks = [m for m in fsm.move_names if not fsm.is_counter(m)]
     return attacks, [m for m in fsm.move_names if fsm.is_counter(m)]
+
+
+def test_the_counter_flag_is_part_of_the_move_and_the_fsm_reads_it_from_there(skeleton, fsm):
+    files = {p.stem: json.loads(p.read_text()) for p in MOVES_DIR.glob("*.json")}
+    flagged = {name for name, data in files.items() if data.get("counter")}
+    moves = load_moves(skeleton)
+    assert flagged and {name for name, move in moves.items() if move.counter} == flagged
+    assert {name for name in fsm.move_names if fsm.is_counter(name)} == flagged
+    for name, move in moves.items():
+        assert parse_move(move.to_dict(), skeleton) == move, name  # lossless, the flag included
+        assert fsm.move(name) == move
+    with pytest.raises(MoveError, match="counter must be true or false"):
+        parse_move({**files[sorted(flagged)[0]], "counter": "yes"}, skeleton)
 
 
 def designed_node(fsm, name):

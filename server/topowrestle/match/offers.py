@@ -74,6 +74,11 @@ class Offers:
             raise FsmUnavailableError(str(exc)) from exc
         return cls(skeleton, fsm)
 
+    @property
+    def fsm(self) -> Fsm:
+        """The FSM these offers read (for tools and benchmarks; the match asks through ``Offers``)."""
+        return self._fsm
+
     def move(self, name: str) -> Move:
         return self._fsm.move(name)
 
