@@ -1,4 +1,4 @@
-"""Topology coordinates of a writhe matrix (spec §2) and the desired writhe matrix (eq. 3–4, spec §3)."""
+"""Topology coordinates of a writhe matrix (docs/topology.md §4) and the desired writhe matrix (eq. 3–4, §5)."""
 
 from __future__ import annotations
 
@@ -193,7 +193,7 @@ def test_round_trip_recovers_density_rectangular(n1, n2):
 
 @pytest.mark.parametrize("n1", [4, 6, 10, 20, 30])
 def test_translating_along_the_line_pushes_mass_out(n1):
-    # spec §3: d = π/4, c1 = 0.2 measures back as c1 ≈ 0.09 (the part beyond the border is dropped)
+    # docs/topology.md §5: d = π/4, c1 = 0.2 measures back as c1 ≈ 0.09 (the part beyond the border is dropped)
     tc = topology_coordinates(desired_writhe_matrix(n1, 7, 1.0, (0.2, 0.0), QUARTER))
     assert tc.center[0] == pytest.approx(0.09, abs=0.02)
     assert tc.center[1] == pytest.approx(0.0, abs=1e-12)

@@ -1,4 +1,4 @@
-"""Gauss linking integral of segment pairs, writhe matrices and their derivatives (spec §1)."""
+"""Gauss linking integral of segment pairs, writhe matrices and their derivatives (docs/topology.md §1–3)."""
 
 from __future__ import annotations
 

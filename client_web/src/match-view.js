@@ -24,7 +24,7 @@ const WS_PATH = '/ws';
 const FREE_COLORS = { yours: '#86b7ea', theirs: '#e89a86' };
 const DRAG_COLOR = '#ff4b4b'; // the dragged segment in red, as in the paper's Fig. 9
 const HOVER_COLOR = '#ffffff';
-/** Render this many snapshot intervals behind the newest (architecture.md). */
+/** Render this many snapshot intervals behind the newest (docs/architecture.md, “The numbers”). */
 const INTERPOLATION_INTERVALS = 2;
 /** Events after which the server has ended every drag: the pointer's drags end with them. */
 const DRAG_RESETS = new Set(['countdown', 'round_started', 'round_over', 'match_over']);

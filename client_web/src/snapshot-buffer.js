@@ -1,6 +1,6 @@
 // The client never simulates: it draws the server's poses about two snapshot intervals in the past,
 // interpolating between the two snapshots around that moment. Two intervals of delay hide one late
-// or lost snapshot without a visible stall (architecture.md, "Numbers we start from").
+// or lost snapshot without a visible stall (docs/architecture.md, "The numbers").
 
 /**
  * Snapshots ordered by server time, each `{time, poses}` with `time` in server seconds and `poses`

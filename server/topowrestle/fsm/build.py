@@ -1,4 +1,4 @@
-"""``topowrestle fsm build``: the designed postures become an FSM (paper §4.3, spec §5).
+"""``topowrestle fsm build``: the designed postures become an FSM (paper §4.3, docs/topology.md §7, docs/fsm.md).
 
 1. **States per move** (``plan.plan_move``, run in parallel over moves): the designed posture, the
    subsets of its tangles by untangling one at a time in IK mode, transit states where a step would

@@ -1,7 +1,7 @@
-"""Routes between end effectors and the tangle list of two postures (paper §4.3; spec §5).
+"""Routes between end effectors and the tangle list of two postures (paper §4.3; docs/topology.md §7).
 
 The paper evaluates the topological status of two bodies "based on the concept of rational tangles":
-the writhes between all the routes that connect end effectors. Ours (``topology-math.md`` §5):
+the writhes between all the routes that connect end effectors. Ours (``docs/topology.md`` §7):
 
 * the end effectors are head, left hand, right hand, left foot, right foot (``skeleton.end_effectors``);
 * a **route** is the path in the skeleton tree between two of them, an oriented chain of segments

@@ -1,6 +1,6 @@
 """Topology coordinates (Ho & Komura): Gauss linking integral, writhe matrices, their derivatives.
 
-Paper §4.1–4.2 and ``shared/design/topology-math.md`` §1–3:
+Paper §4.1–4.2 and ``docs/topology.md`` §1–5:
 
 * :mod:`~topowrestle.topology.gli` — the GLI of straight segment pairs (eq. 1 in closed form), its
   analytic gradient w.r.t. the endpoints, the writhe matrix T of two chains (eq. 2) and ∂T/∂q through

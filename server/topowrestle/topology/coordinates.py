@@ -1,9 +1,9 @@
 """Topology coordinates (writhe, center, density) of a writhe matrix, and the desired writhe matrix.
 
 Paper §4.1–4.2: the writhe w is eq. (2), the sum of the writhe matrix; center and density are not
-given as formulas in the paper, so this module follows ``shared/design/topology-math.md`` §2 (a
+given as formulas in the paper, so this module follows ``docs/topology.md`` §4 (a
 moment definition pinned by eq. 3–4), and builds the desired matrix T_d = S(Tr(R(I, d − π/4), c), w)
-of eq. (3) from the base matrix I of eq. (4) exactly as in §3 of that page.
+of eq. (3) from the base matrix I of eq. (4) exactly as in §5 of that page.
 
 Matrix convention (both directions)
 -----------------------------------
@@ -28,20 +28,20 @@ from numpy.typing import ArrayLike
 
 __all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
 
-#: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in spec §2): center and density 0.
+#: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in docs/topology.md §4): center and density 0.
 MASS_EPS = 1e-12
 #: Relative size of the second-moment anisotropy below which the spread is isotropic (density 0).
 ISOTROPY_EPS = 1e-9
 #: Total second moment (unit-square units) at or below which |T| sits in a single cell: rounding noise
 #: of order 1e-33 would otherwise decide the principal axis (any real spread is ≥ ~1e-14).
 SPREAD_EPS = 1e-20
-#: Point masses per row of I when rotating it (spec §3: K = 8·n1).
+#: Point masses per row of I when rotating it (docs/topology.md §5: K = 8·n1).
 POINTS_PER_ROW = 8
 
 
 @dataclass(frozen=True)
 class TopologyCoordinates:
-    """Topology coordinates of a writhe matrix (paper §4.1; definitions of spec §2).
+    """Topology coordinates of a writhe matrix (paper §4.1; definitions of docs/topology.md §4).
 
     ``writhe`` w = ΣT (eq. 2); ``center`` (c1, c2): mass centre of |T| along S1 (rows) and S2
     (columns), each in (−½, ½); ``density`` d ∈ [−π/4, π/4] rad. Dimensionless.
@@ -62,7 +62,7 @@ def _as_writhe_matrix(T: ArrayLike) -> np.ndarray:
 
 
 def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
-    """Writhe, center and density of a writhe matrix T (n1, n2), spec §2.
+    """Writhe, center and density of a writhe matrix T (n1, n2), docs/topology.md §4.
 
     With m = |T|, M = Σm: ``c1 = Σ m v / M − ½``, ``c2 = Σ m u / M − ½``; the second central moments
     μuu, μvv, μuv of m over the cell centres give the principal-axis angle
@@ -93,7 +93,7 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
         density = 0.0
     else:
         theta = 0.5 * math.atan2(2.0 * mu_uv, mu_uu - mu_vv)
-        density = abs(theta) - math.pi / 4  # fold θ < 0 onto −θ (spec §2)
+        density = abs(theta) - math.pi / 4  # fold θ < 0 onto −θ (docs/topology.md §4)
     return TopologyCoordinates(writhe, (v_bar - 0.5, u_bar - 0.5), density)
 
 
@@ -150,7 +150,7 @@ def base_writhe_matrix(n1: int, n2: int) -> np.ndarray:
 
 
 def desired_writhe_matrix(n1: int, n2: int, writhe: float, center: ArrayLike, density: float) -> np.ndarray:
-    """Desired writhe matrix T_d (n1, n2) = S(Tr(R(I, d − π/4), c), w), paper eq. (3), spec §3.
+    """Desired writhe matrix T_d (n1, n2) = S(Tr(R(I, d − π/4), c), w), paper eq. (3), docs/topology.md §5.
 
     1. I (eq. 4) as K = 8·n1 point masses on the centre column of the unit square: u = ½,
        v_k = (k − ½)/K, k = 1..K.
@@ -183,7 +183,7 @@ class _SplatTables:
 
     def __init__(self, n1: int, n2: int) -> None:
         k = POINTS_PER_ROW * n1
-        self.offsets = (np.arange(k) + 0.5) / k - 0.5  # v_k − ½ of I's point masses (spec §3)
+        self.offsets = (np.arange(k) + 0.5) / k - 0.5  # v_k − ½ of I's point masses (docs/topology.md §5)
         self.scale = np.array([[n2], [n1]], float)
         self.last = np.array([[n2 - 1.0], [n1 - 1.0]])
         # The lower neighbour is kept one short of the last cell so the upper one exists (for n = 1

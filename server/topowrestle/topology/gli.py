@@ -2,7 +2,7 @@
 
 Paper (Ho & Komura, wrestling FSM) §4.1 eq. (1) integrated in closed form over two straight
 segments, and §4.2 eq. (2): the writhe matrix ``T[i, j] = GLI(segment i of S1, segment j of S2)``.
-The formulas are those of ``shared/design/topology-math.md`` §1 (the spec); this module implements
+The formulas are those of ``docs/topology.md`` §1–3 (the maths spec); this module implements
 them exactly, vectorised over all segment pairs at once.
 
 Conventions
@@ -21,7 +21,7 @@ Conventions
       T  = (2 atan2(N, D1) + 2 atan2(N, D2)) / (4π)
 
   The sign convention is that of eq. (1); the tests check it against direct quadrature.
-* Guard (spec §1, "ours"): a triangle whose ``N² + D²`` is not above ``eps · L⁶`` (L the largest of
+* Guard (docs/topology.md §1, "ours"): a triangle whose ``N² + D²`` is not above ``eps · L⁶`` (L the largest of
   |α|, |β|, |γ|, |δ|) contributes 0 to the value and 0 to the gradient. That happens for a shared
   endpoint (adjacent segments of one chain: 0 is the right answer), collinear or zero-length
   segments and segments that touch; no NaN, no warning is produced for such input.
@@ -53,7 +53,7 @@ __all__ = [
     "writhe_matrix_and_gradient",
 ]
 
-#: Relative guard of spec §1: a triangle with N² + D² ≤ GLI_EPS · L⁶ contributes nothing.
+#: Relative guard of docs/topology.md §1: a triangle with N² + D² ≤ GLI_EPS · L⁶ contributes nothing.
 #: (√1e-24 = 1e-12: the triangle is degenerate to twelve digits relative to the pair's size.)
 GLI_EPS = 1e-24
 
@@ -78,7 +78,7 @@ _N_SLOTS = 8
 def _coefficient_tables() -> tuple[np.ndarray, np.ndarray]:
     """Index tables that assemble the 4 × 7 gradient coefficients M from 10 scalar "symbols".
 
-    Derivation (spec §1 "Analytic gradient"), with k_t = 1/(2π (N² + D_t²)) (0 where guarded) and
+    Derivation (docs/topology.md §2), with k_t = 1/(2π (N² + D_t²)) (0 where guarded) and
     ∂D/∂x = x̂(|y||z| + y·z) + y|z| + z|y| for triangle (x, y, z):
 
         ∇_p T = s ∇_p N − N Σ_t k_t ∇_p D_t,      s = k_1 D_1 + k_2 D_2.
@@ -92,7 +92,7 @@ def _coefficient_tables() -> tuple[np.ndarray, np.ndarray]:
         N H_δ = B α + Dd γ + cD δ               cA = N (k1 P_βγ + k2 P_γδ)/|α|,  cB = N k1 P_γα/|β|
                                                 cC = N (k1 P_αβ + k2 P_δα)/|γ|,  cD = N k2 P_αγ/|δ|
 
-    and the endpoint map of the spec (∇_a = −(g_α + g_δ), ∇_b = −(g_β + g_γ), ∇_c = g_α + g_β,
+    and the endpoint map of docs/topology.md §2 (∇_a = −(g_α + g_δ), ∇_b = −(g_β + g_γ), ∇_c = g_α + g_β,
     ∇_d = g_γ + g_δ) turns it into N ∇_p D with each coefficient a sum of at most two symbols.
     ∇N is the same function for both triangles (N = (b − a) × (d − c) · (a − c)); in the crosses
     c0 = β×α, c1 = α×δ, c2 = δ×γ:  ∇_a N = c0 − c1 + c2, ∇_b N = c1, ∇_c N = −c2, ∇_d N = −c0.
@@ -162,14 +162,14 @@ def _core(work: np.ndarray, eps: float, want_grad: bool) -> tuple[np.ndarray, np
     p_ag += dot_ag  # P_αγ = |α||γ| + α·γ, common to D1 and D2
     D = p_ag * Lbd
     D += d_g * Lg
-    D += d_a * La  # (D1, D2), spec §1
+    D += d_a * La  # (D1, D2), docs/topology.md §1
     Q = D * D
     Q += N * N
     l2max = sq.max(0)
     thr = l2max * l2max
     thr *= l2max
     thr *= eps
-    ok = np.greater(Q, thr)  # (2, n): the spec's per-triangle guard, N² + D² > eps·L⁶
+    ok = np.greater(Q, thr)  # (2, n): the per-triangle guard of docs/topology.md §1, N² + D² > eps·L⁶
 
     # One atan2 instead of two: arg((D1 + iN)(D2 + iN)) = atan2(N, D1) + atan2(N, D2), exact because
     # both angles carry the sign of N and add up to half the parallelogram's solid angle, which is
@@ -252,7 +252,7 @@ def gli(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, *, eps: float = 
     a, b, c, d : array_like, shape (..., 3)
         Endpoints in metres, one common frame; the leading axes broadcast against each other.
     eps : float
-        Relative degeneracy guard (spec §1); see the module docstring.
+        Relative degeneracy guard (docs/topology.md §1); see the module docstring.
 
     Returns
     -------
@@ -273,7 +273,7 @@ def gli_and_gradient(
 
     Parameters as :func:`gli`. Returns ``(T, grad)`` with ``T`` of shape (...) and ``grad`` of shape
     (..., 4, 3): ``grad[..., k, :]`` is ∂T/∂(endpoint k) in 1/metre, endpoints in the order a, b, c, d
-    (spec §1 "Analytic gradient"; zero for a guarded triangle's share). It satisfies Σ_k ∇_k = 0,
+    (docs/topology.md §2; zero for a guarded triangle's share). It satisfies Σ_k ∇_k = 0,
     Σ_k p_k·∇_k = 0 and Σ_k p_k × ∇_k = 0 (translation, scale and rotation invariance).
     """
     T, grad = _generic(a, b, c, d, eps, want_grad=True)
@@ -326,7 +326,7 @@ def writhe_matrix(seg1: ArrayLike, seg2: ArrayLike, *, eps: float = GLI_EPS) -> 
     """Writhe matrix T (n1, n2) of two chains (paper eq. 2): ``T[i, j] = gli(seg1[i], seg2[j])``.
 
     ``seg1`` (n1, 2, 3) and ``seg2`` (n2, 2, 3) hold segment endpoints in metres, one common frame;
-    segment k runs ``seg[k, 0] → seg[k, 1]`` (chains oriented root → end effector, spec §2). Rows
+    segment k runs ``seg[k, 0] → seg[k, 1]`` (chains oriented root → end effector, docs/topology.md). Rows
     follow S1, columns S2; ``T.sum()`` is the writhe w and ``writhe_matrix(seg2, seg1) == T.T``.
     """
     return _matrix(seg1, seg2, eps, want_grad=False)[0]
@@ -372,7 +372,7 @@ def writhe_jacobian(
     *,
     eps: float = GLI_EPS,
 ) -> WritheJacobian:
-    """∂T/∂q by the chain rule through the endpoint Jacobians (spec §4, paper eq. 6).
+    """∂T/∂q by the chain rule through the endpoint Jacobians (docs/topology.md §3, paper eq. 6).
 
     Parameters
     ----------
