@@ -14,7 +14,7 @@ PORT ?= 8000
 
 help:
 	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
-	@echo "make test   set up, then ruff and every test"
+	@echo "make test   set up, then ruff, mypy and every test"
 	@echo "make bench  set up, then print the benchmark figures"
 	@echo "make client build the web client (npm ci once, then Vite) into client_web/dist"
 	@echo "make clean  remove the virtualenv and build outputs"
@@ -63,8 +63,10 @@ setup: $(PY_STAMP) shared/fsm.json client
 run: setup
 	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)
 
+# ruff on the code and tests; mypy on the package (configuration: [tool.mypy] in pyproject.toml).
 lint: setup
 	@$(BIN)/ruff check server tests
+	@$(BIN)/mypy
 
 test: lint test-js system-packages
 	@$(BIN)/python -m pytest

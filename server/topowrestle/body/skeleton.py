@@ -49,10 +49,10 @@ class Frame:
 # Levi-Civita tensor as a (3, 9) matrix: (w @ _LEVI_CIVITA).reshape(3, 3) is the skew matrix [w]×.
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
-_LEVI_CIVITA = np.zeros((3, 3, 3))
+_EPSILON = np.zeros((3, 3, 3))
 for _i, _j, _k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
-    _LEVI_CIVITA[_i, _j, _k], _LEVI_CIVITA[_i, _k, _j] = -1.0, 1.0  # [w]×[j, k] = −ε_ijk w_i summed
-_LEVI_CIVITA = _LEVI_CIVITA.reshape(3, 9)
+    _EPSILON[_i, _j, _k], _EPSILON[_i, _k, _j] = -1.0, 1.0  # [w]×[j, k] = −ε_ijk w_i summed
+_LEVI_CIVITA = _EPSILON.reshape(3, 9)
 
 
 def skew_matrices(w: np.ndarray) -> np.ndarray:

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -198,8 +199,11 @@ class Brain:
 
 
 #: Bot kinds → (attacks, escapes).
-KINDS = {"idle": (False, False), "attacker": (True, False), "escaper": (False, True), "sparring": (True, True)}
-BOT_KINDS = tuple(KINDS)
+BotKind = Literal["idle", "attacker", "escaper", "sparring"]
+KINDS: dict[BotKind, tuple[bool, bool]] = {"idle": (False, False), "attacker": (True, False),
+                                           "escaper": (False, True), "sparring": (True, True)}
+BOT_KINDS: tuple[BotKind, ...] = get_args(BotKind)
+assert tuple(KINDS) == BOT_KINDS
 
 
 def make_brain(kind: str, seat: int, welcome: dict, react_progress: float = 0.35, prefer: str | None = None) -> Brain:

@@ -105,10 +105,11 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
         where = f"tangles[{k}]"
         if not isinstance(raw, dict):
             raise MoveError(f"{where} must be an object")
-        chains = (raw.get("attacker"), raw.get("defender"))
-        for role, chain in zip(("attacker", "defender"), chains, strict=True):
+        pair = (raw.get("attacker"), raw.get("defender"))
+        for role, chain in zip(("attacker", "defender"), pair, strict=True):
             if chain not in skeleton.chains:
                 raise MoveError(f"{where}.{role} must be one of {sorted(skeleton.chains)}, got {chain!r}")
+        chains = (str(pair[0]), str(pair[1]))  # (chain names: strings)
         if chains in seen:
             raise MoveError(f"{where} repeats the chain pair {chains}")
         seen.add(chains)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import scipy.sparse as sp
@@ -116,7 +117,7 @@ class OSQPSolver(QPSolver):
         self._capacity = capacity
         self._settings = dict(eps_abs=eps, eps_rel=eps, max_iter=max_iter, polishing=False, verbose=False,
                               warm_starting=True, adaptive_rho=True)
-        self._solver = None
+        self._solver: Any = None  # an osqp.OSQP once set up (osqp ships no types)
         self._n = -1
 
     def _layout(self, problem: QProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

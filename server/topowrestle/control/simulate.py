@@ -154,7 +154,8 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     max_abs_T, max_jump = np.zeros(ticks), np.zeros(ticks)
     min_clearance, min_floor, joint_violation, tick_seconds = (np.zeros(ticks) for _ in range(4))
     grabbed: dict[int, np.ndarray] = {}
-    finite, records, events = True, [], []
+    finite, records = True, []
+    events: list[tuple[int, str]] = []
     radii = skeleton.radii
     previous_T = duel.pair.T.copy()
     if record:

@@ -138,10 +138,11 @@ class Rebuilder:
 
     async def stop(self) -> None:
         """Stop a running rebuild (server shutdown): its processes are killed, its job fails."""
-        if self.running:
-            self._task.cancel()
+        task = self._task
+        if task is not None and not task.done():
+            task.cancel()
             with contextlib.suppress(asyncio.CancelledError):
-                await self._task
+                await task
 
     async def _run(self, job: RebuildJob) -> None:
         user_dir = Path(self.settings.user_dir)
@@ -185,6 +186,7 @@ class Rebuilder:
             *command, stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.STDOUT, env=env,
             start_new_session=True,  # its own process group: a kill reaches the pool workers too
             preexec_fn=(lambda: os.nice(niceness)) if niceness else None)
+        assert self._proc.stdout is not None  # (stdout=PIPE)
         async for raw in self._proc.stdout:
             job.add_output(raw.decode(errors="replace"))
         code = await self._proc.wait()

@@ -77,16 +77,23 @@ class EditorSolver:
                     self._tick()
         self.solve_seconds = time.perf_counter() - started
 
+    def _solving(self) -> tuple[Duel, Move]:
+        """The duel and the draft being solved; ``RuntimeError`` before the first ``set_draft``."""
+        if self.duel is None or self.move is None:
+            raise RuntimeError("the editor solver has no draft yet (set_draft first)")
+        return self.duel, self.move
+
     def _tick(self) -> None:
-        self.duel.tick()
+        duel, move = self._solving()
+        duel.tick()
         self.ticks += 1
-        if self.duel.move is None:  # the Duel ended the "attack" (writhe fell back): keep tracking the draft
-            self.duel.set_roles(0, self.move)
+        if duel.move is None:  # the Duel ended the "attack" (writhe fell back): keep tracking the draft
+            duel.set_roles(0, move)
 
     def frame(self) -> dict:
         """The ``editor_frame`` message: both poses, every tangle's coordinates vs its target, and the
         selected tangle's writhe matrix (attacker chain segments × defender chain segments, Fig. 3)."""
-        duel, move = self.duel, self.move
+        duel, move = self._solving()
         segments, q = pose_payload(duel)
         T = duel.pair.T
         tangles = [tangle_entry(t, topology_coordinates(tangle_block(self.skeleton, T, t))) for t in move.tangles]

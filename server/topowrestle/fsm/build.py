@@ -37,7 +37,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import Move, load_move
-from topowrestle.fsm.nodes import Edge, Node
+from topowrestle.fsm.nodes import Edge, EdgeKind, Node
 from topowrestle.fsm.plan import THRESHOLD, BuildError, MovePlan, StateKey, linf, plan_move
 from topowrestle.fsm.progress import Progress, describe
 from topowrestle.fsm.relation import ENGAGE_DISTANCE, relation
@@ -144,13 +144,13 @@ class Graph:
                         tuple(sorted(tangle_label(move, i) for i in key.subset)), state.posture.q_att,
                         state.posture.q_def, state.L, move=plan.move,
                         base=self.where[(plan.move, StateKey(key.subset))],
-                        toward=self.where[(plan.move, StateKey(key.upper))])
+                        toward=self.where[(plan.move, StateKey(key.goal))])
             node.members[plan.move] = key.subset
             self.nodes[node.id] = node
             self.where[(plan.move, key)] = node.id
         for lower, upper in plan.steps:
             self._add_edge(plan.move, "attack", self.where[(plan.move, lower)], self.where[(plan.move, upper)],
-                           upper.upper if upper.transit else upper.subset)
+                           upper.goal)
 
     def _merge_target(self, rel: str, labels: tuple[str, ...], L: np.ndarray, move: str) -> Node | None:
         """The existing node this state merges into: same relation and tangles, another move's, within
@@ -164,7 +164,7 @@ class Graph:
                 best, best_d = node, d
         return best
 
-    def _add_edge(self, move: str, kind: str, source: str, target: str, targets: tuple[int, ...]) -> None:
+    def _add_edge(self, move: str, kind: EdgeKind, source: str, target: str, targets: tuple[int, ...]) -> None:
         d = linf(self.nodes[source].tangle_list, self.nodes[target].tangle_list)
         self.edges.setdefault((source, target, move), Edge(source, target, move, kind, tuple(targets), d))
 

@@ -60,6 +60,11 @@ class StateKey:
     upper: Subset | None = None
     transit: int = 0
 
+    @property
+    def goal(self) -> Subset:
+        """The subset a step into this state heads for: a transit state's ``upper``, else ``subset``."""
+        return self.upper if self.transit and self.upper is not None else self.subset
+
 
 @dataclass
 class PlannedState:
@@ -155,6 +160,7 @@ def _add_step(skeleton: Skeleton, move: Move, S: np.ndarray, plan: MovePlan, sub
     def attack_approach():
         # The attack itself from the untangled start toward this tangle (what a match's attacker does
         # on this edge), walked backwards so that the chain runs from the parent as everywhere else.
+        assert child is not None  # (only walked into the untangled state, which is always there)
         lists, postures = approach(skeleton, move, child.posture, (remove,), S)
         return postures[0], lists[::-1], postures[::-1]
 

@@ -374,6 +374,7 @@ class MatchLogic:
         self._start_attack(state, seat, move, counter, out)
 
     def _start_attack(self, state: MatchState, seat: int, move: str, counter: bool, out: TickOutput) -> None:
+        assert self.offers is not None  # (attacks are only picked from the FSM's offers)
         T = self._T(state, seat)
         state.attack = Attack(seat, move, AttackClock(state.clock), self.offers.start(move, T), counter=counter)
         state.phase = Phase.ATTACK
@@ -510,9 +511,9 @@ class MatchLogic:
             if state.clock < state.cooldown_until:
                 state.offers, state.node = ((), ()), None
             else:
-                view = self.offers.free(self._T(state, 0), state.duel.q(0), state.duel.q(1))
-                state.offers = view.attacks
-                state.node = next((n for n, a in zip(view.nodes, view.attacks, strict=True) if a), None)
+                free = self.offers.free(self._T(state, 0), state.duel.q(0), state.duel.q(1))
+                state.offers = free.attacks
+                state.node = next((n for n, a in zip(free.nodes, free.attacks, strict=True) if a), None)
             state.phase = Phase.ENGAGED if any(state.offers) else Phase.FREE
             state.tangles = []
             return
@@ -533,7 +534,7 @@ class MatchLogic:
         else:
             attack.tangles = view.tangles or attack.tangles
             self._track(state, attack)
-            offers = [(), ()]
+            offers: list[tuple[str, ...]] = [(), ()]
             offers[a], offers[d] = view.switches, view.counters
             state.offers = (offers[0], offers[1])
             state.tangles = [tangle_entry(t, m) for t, m in state.duel.tangle_coordinates()]
@@ -546,6 +547,7 @@ class MatchLogic:
     def _track(self, state: MatchState, attack: Attack, reset_roles: bool = False) -> None:
         """Make the Duel's attacker track ``attack.tangles`` (the FSM's next targets for the move)."""
         duel = state.duel
+        assert self.offers is not None  # (an attack exists only with an FSM)
         if reset_roles or duel.move is None or duel.attacker != attack.attacker:
             duel.set_roles(attack.attacker, self.offers.move(attack.move))  # resets IK mode
             attack.ik = False

@@ -58,6 +58,7 @@ class AttackClock:
             self.peak = max(self.peak, progress)
         if duel_escaped or attack_escaped(self.peak, progress, settings.engaged_progress, settings.escape_progress):
             return Verdict.ESCAPE_UNTANGLED
+        assert self.rose_at is not None  # (set in __post_init__)
         if self.lock_since is None and progress < settings.lock_progress and \
                 now - self.rose_at >= settings.attack_stall_s:
             return Verdict.ESCAPE_STALLED

@@ -196,7 +196,7 @@ class Settings:
                     values[name] = text
             except ValueError as exc:
                 raise SettingsError(f"{name}: cannot read {text!r} as {type(default).__name__}") from exc
-        return dataclasses.replace(self, **values)
+        return dataclasses.replace(self, **values)  # type: ignore[arg-type]  # (each value of its field's type)
 
     @classmethod
     def describe(cls) -> list[tuple[str, object, str]]:

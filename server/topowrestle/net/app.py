@@ -20,7 +20,6 @@ from __future__ import annotations
 import contextlib
 import socket
 import sys
-from typing import Literal
 
 from fastapi import FastAPI, HTTPException, Request, WebSocket
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
@@ -28,7 +27,7 @@ from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
 
 from topowrestle import REPO_ROOT, __version__
-from topowrestle.bots.brains import BOT_KINDS
+from topowrestle.bots.brains import BotKind
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.settings import Settings
@@ -46,7 +45,7 @@ class CreateMatch(BaseModel):
     """Body of ``POST /api/matches`` (all optional)."""
 
     model_config = ConfigDict(extra="forbid")
-    bot: Literal[BOT_KINDS] | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
+    bot: BotKind | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
     bot_move: str | None = Field(None, max_length=48,
                                  description="the move the bot aims for (one of GET /api/moves, e.g. a hold just "

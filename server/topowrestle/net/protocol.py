@@ -109,6 +109,8 @@ class FieldSpec:
         if self.kind == "map":
             if not isinstance(value, dict):
                 raise ProtocolError(ErrorCode.BAD_FIELD, f"{name} must be a map")
+            if self.parse is None:
+                raise AssertionError(f"map field {name} has no parse function")
             try:
                 return self.parse(value)
             except (ValueError, TypeError) as exc:

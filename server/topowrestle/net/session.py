@@ -17,13 +17,14 @@ import asyncio
 import contextlib
 import logging
 import time
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Protocol
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 from starlette.websockets import WebSocket
 
 from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, GameError, JoinError, ProtocolError
 from topowrestle.match.game import PROTOCOL_VERSION
+from topowrestle.match.intents import Intent
 from topowrestle.match.messages import Outgoing, error_payload
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.runner import MatchRunner
@@ -167,7 +168,7 @@ class ClientSession:
                 continue  # closing: the rest of what the client says does not matter
             await self._handle(message)
 
-    async def _handle(self, message: dict) -> None:
+    async def _handle(self, message: Mapping[str, Any]) -> None:
         data = message.get("bytes")
         if data is None:
             self._violation(ProtocolError(ErrorCode.NOT_BINARY, "frames must be binary msgpack"), None)
@@ -184,6 +185,7 @@ class ClientSession:
         self.metrics.messages_in.inc()
         if self.runner is None:
             if spec.hello:
+                assert isinstance(msg, Join | Resume)  # (the hello messages)
                 await self._hello(msg)
             else:
                 self._refuse(JoinError(ErrorCode.NOT_JOINED, "send join or resume first"), spec.type,
@@ -192,18 +194,20 @@ class ClientSession:
         self._dispatch(spec, msg)
 
     def _dispatch(self, spec: MessageSpec, msg: object) -> None:
+        runner = self.runner
+        assert runner is not None  # (dispatched once joined)
         if spec.hello:
             self._violation(ProtocolError(ErrorCode.ALREADY_JOINED, "this connection already joined"), spec.type)
         elif isinstance(msg, Ping):
             self._reply({"type": "pong", "id": msg.id, "time": time.monotonic()})
         elif isinstance(msg, Leave):
             self.left = True
-            task = asyncio.get_running_loop().create_task(self.runner.leave(self))
+            task = asyncio.get_running_loop().create_task(runner.leave(self))
             task.add_done_callback(lambda _: self.outbox.close(int(CloseCode.NORMAL), "left"))
         elif self.seat is None:
             self._violation(ProtocolError(ErrorCode.READ_ONLY, "spectators cannot send intents"), spec.type)
         else:
-            self.runner.submit(self, msg)  # a full queue drops it (counted by the runner)
+            runner.submit(self, cast(Intent, msg))  # a full queue drops it (counted by the runner)
 
     async def _hello(self, msg: Join | Resume) -> None:
         manager = self.server.manager

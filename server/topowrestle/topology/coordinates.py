@@ -21,7 +21,9 @@ from __future__ import annotations
 import math
 import numbers
 import operator
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -114,7 +116,7 @@ def _check_size(n: object, name: str) -> int:
     if isinstance(n, bool):
         raise ValueError(f"{name} must be an integer ≥ 1, got {n!r}")
     try:
-        value = operator.index(n)
+        value = operator.index(n)  # type: ignore[arg-type]  # (anything else: TypeError, caught)
     except TypeError:
         raise ValueError(f"{name} must be an integer ≥ 1, got {n!r}") from None
     if value < 1:
@@ -168,7 +170,7 @@ def desired_writhe_matrix(n1: int, n2: int, writhe: float, center: ArrayLike, de
     n2 = _check_size(n2, "n2")
     w = _check_real(writhe, "writhe")
     try:
-        c1_in, c2_in = center  # type: ignore[misc]
+        c1_in, c2_in = cast(Iterable[object], center)  # (anything but a pair: TypeError or ValueError)
     except (TypeError, ValueError):
         raise ValueError(f"center must be a pair (c1, c2), got {center!r}") from None
     c1 = _check_real(c1_in, "center[0]")

@@ -241,7 +241,7 @@ def _generic(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, eps: float,
     np.subtract(pc, pb, out=vecs[:, 3])  # β
     _finish_work(work)
     T, grad = _core(work, eps, want_grad)
-    return T.reshape(shape), (grad.reshape(*shape, 4, 3) if want_grad else None)
+    return T.reshape(shape), (grad.reshape(*shape, 4, 3) if grad is not None else None)
 
 
 def gli(a: ArrayLike, b: ArrayLike, c: ArrayLike, d: ArrayLike, *, eps: float = GLI_EPS) -> np.ndarray:
@@ -319,7 +319,7 @@ def _matrix(seg1: ArrayLike, seg2: ArrayLike, eps: float, want_grad: bool):
     )
     _finish_work(work)
     T, grad = _core(work, eps, want_grad)
-    return T.reshape(n1, n2), (grad.reshape(n1, n2, 4, 3) if want_grad else None)
+    return T.reshape(n1, n2), (grad.reshape(n1, n2, 4, 3) if grad is not None else None)
 
 
 def writhe_matrix(seg1: ArrayLike, seg2: ArrayLike, *, eps: float = GLI_EPS) -> np.ndarray:
