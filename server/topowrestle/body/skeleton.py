@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from topowrestle import SHARED_DIR
+from topowrestle import SHARED_DIR, kernels
 
 DEFAULT_SKELETON_PATH = SHARED_DIR / "skeleton.json"
 
@@ -254,6 +254,15 @@ class Skeleton:
         leading B axis (one call for both wrestlers costs little more than for one). See ``Pose``."""
         q = self.validate_q(q)
         Q = q.reshape(-1, self.dof)
+        if kernels.compiled():  # the same transforms from one compiled loop over the frames
+            from topowrestle.body._fk_kernels import forward_kinematics
+
+            frames, axes, origins, segments = forward_kinematics(
+                np.ascontiguousarray(Q), self._parents, self._offsets, self._slots, self._rot_axes,
+                self.segment_frames, self._local)
+            if q.ndim == 1:
+                return Pose(q, segments[0], frames[0], axes[0], origins[0])
+            return Pose(q, segments, frames, axes, origins)
         B, n_frames = len(Q), len(self.frames)
         angles = Q[:, 3:, None, None]
         local = np.empty((B, self.dof - 2, 3, 3))
@@ -320,6 +329,14 @@ class Skeleton:
         """
         pose = q_or_pose if isinstance(q_or_pose, Pose) else self.pose(q_or_pose)
         lead = pose.segments.shape[:-3]
+        if kernels.compiled():
+            from topowrestle.body._fk_kernels import segment_jacobian
+
+            n_seg, dof = self.n_segments, self.dof
+            jac = segment_jacobian(np.ascontiguousarray(pose.segments).reshape(-1, n_seg, 2, 3),
+                                   np.ascontiguousarray(pose.axes).reshape(-1, dof, 3),
+                                   np.ascontiguousarray(pose.axis_origins).reshape(-1, dof, 3), self._moves)
+            return jac.reshape(*lead, n_seg, 2, 3, dof)
         n = self.n_segments
         points = pose.segments.reshape(*lead, 2 * n, 3)
         cols = self._jacobian_columns(pose, points).reshape(*lead, n, 2, 3, self.dof)

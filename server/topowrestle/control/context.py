@@ -13,6 +13,7 @@ from functools import cached_property
 
 import numpy as np
 
+from topowrestle import kernels
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.geometry import segment_distance_rows
 from topowrestle.topology import writhe_matrix_and_gradient
@@ -144,6 +145,11 @@ class StepContext:
         pair is missed."""
         att, dfn = self.pair.attacker.segments, self.pair.defender.segments
         radii, reach = self.skeleton.radii, self.skeleton.bounding_radii
+        if kernels.compiled():  # both stages in one compiled pass over the pairs
+            from topowrestle.control._kernels import near_pairs
+
+            return NearPairs(*near_pairs(np.ascontiguousarray(att), np.ascontiguousarray(dfn), radii, reach,
+                                         NEAR_CLEARANCE))
         gap = (att[:, None, 0] + att[:, None, 1] - dfn[None, :, 0] - dfn[None, :, 1]) * 0.5  # midpoints
         sphere_gap = np.sqrt(np.einsum("ijc,ijc->ij", gap, gap)) - reach[:, None] - reach[None, :]
         i, j = np.nonzero(sphere_gap < NEAR_CLEARANCE)
@@ -154,6 +160,12 @@ class StepContext:
 
     def clearance_jacobian(self, near: NearPairs) -> np.ndarray:
         """∂clearance/∂q of the solved wrestler for the given near pairs: (k, dof)."""
+        if kernels.compiled():
+            from topowrestle.control._kernels import clearance_jacobian
+
+            index = near.i if self.side == 0 else near.j
+            return clearance_jacobian(np.ascontiguousarray(near.gradient), self.me.jacobian,
+                                      np.ascontiguousarray(index, dtype=np.int64), self.side)
         if self.side == 0:
             return np.einsum("kpc,kpcd->kd", near.gradient[:, :2], self.me.jacobian[near.i])
         return np.einsum("kpc,kpcd->kd", near.gradient[:, 2:], self.me.jacobian[near.j])

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from topowrestle import kernels
+
 _EPS = 1e-12
 
 
@@ -56,6 +58,10 @@ def segment_distances(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray
 def segment_distance_rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> SegmentDistances:
     """:func:`segment_distances` for float arrays already shaped (k, 3) — no broadcasting (the
     per-step capsule check calls this: each numpy call it saves is microseconds)."""
+    if kernels.compiled():  # the same clamped projection, pair by pair in one compiled loop
+        from topowrestle.control._kernels import segment_distance_rows as compiled_rows
+
+        return SegmentDistances(*compiled_rows(*(np.ascontiguousarray(v, dtype=float) for v in (a, b, c, d))))
     # u = b − a, v = d − c, r = a − c as rows of one (k, 3, 3) array, so all their dot products come
     # from a single batched matmul (the cost here is the number of numpy calls, not arithmetic).
     uvr = np.empty((len(a), 3, 3))

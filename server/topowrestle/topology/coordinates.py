@@ -26,6 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from topowrestle import kernels
+
 __all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
 
 #: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in spec §2): center and density 0.
@@ -200,6 +202,10 @@ _SPLAT_TABLES: dict[tuple[int, int], _SplatTables] = {}
 def _desired(n1: int, n2: int, w: float, c1: float, c2: float, d: float) -> np.ndarray:
     """:func:`desired_writhe_matrix` without argument checks, for callers whose values are known
     valid (the control tasks, every tick: written for few numpy calls, each of which costs µs)."""
+    if kernels.compiled():  # the same splat, one compiled loop over the points
+        from topowrestle.topology._td_kernels import desired
+
+        return desired(n1, n2, w, c1, c2, d, POINTS_PER_ROW)
     tables = _SPLAT_TABLES.get((n1, n2))
     if tables is None:
         tables = _SPLAT_TABLES[(n1, n2)] = _SplatTables(n1, n2)

@@ -42,6 +42,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from topowrestle import kernels
+
 __all__ = [
     "GLI_EPS",
     "WritheJacobian",
@@ -309,6 +311,11 @@ def _matrix(seg1: ArrayLike, seg2: ArrayLike, eps: float, want_grad: bool):
     n1, n2 = s1.shape[0], s2.shape[0]
     if n1 == 0 or n2 == 0:
         return np.zeros((n1, n2)), (np.zeros((n1, n2, 4, 3)) if want_grad else None)
+    if kernels.compiled():  # the same closed form, pair by pair in one compiled loop
+        from topowrestle.topology._gli_kernels import writhe_matrix_and_gradient as compiled_matrix
+
+        T, grad = compiled_matrix(np.ascontiguousarray(s1), np.ascontiguousarray(s2), float(eps), want_grad)
+        return T, (grad if want_grad else None)
     p1 = s1.transpose(2, 1, 0)  # (3, 2, n1): component, endpoint (a, b), segment
     p2 = s2.transpose(2, 1, 0)
     work = np.empty((5, _N_SLOTS, n1 * n2))

@@ -1,0 +1,175 @@
+"""Compiled kernels of the hot path: which implementation runs, and where numba keeps its cache.
+
+The numerical core (``body``, ``topology``, ``control``) keeps every hot function in readable numpy —
+the reference and the tests' oracle — and, beside it, a numba kernel with the same inputs and
+outputs in a private module (``body/_fk_kernels.py``, ``topology/_gli_kernels.py``,
+``topology/_td_kernels.py``, ``control/_kernels.py``). The public functions dispatch on
+:func:`compiled`; nothing else in the code knows which ran.
+
+Switch
+------
+``TOPOWRESTLE_KERNELS=numba`` (the default) runs the compiled kernels, ``TOPOWRESTLE_KERNELS=numpy``
+the reference path (numba is then never imported). It is read once, at import;
+:func:`use` switches inside one process (the benchmark's side-by-side, the tests).
+
+Cache
+-----
+Kernels compile on first use (``cache=True``) and numba stores the machine code on disk, so a later
+process loads it in milliseconds instead of compiling for seconds. Numba's default writes beside the
+source (``__pycache__``), which an installed or read-only tree cannot take, so this module points
+``NUMBA_CACHE_DIR`` — before numba is imported, hence here and only here — at, in order:
+``$NUMBA_CACHE_DIR`` if already set, else ``$TOPOWRESTLE_NUMBA_CACHE``, else ``var/numba-cache``
+under the repository (the same ``var/`` that holds the user move library). ``python -m
+topowrestle.kernels warm`` (also ``topowrestle kernels warm``; ``make setup`` and the Docker build run
+it) compiles every kernel into that cache and prints the time each took.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from topowrestle import REPO_ROOT
+
+#: The environment variable choosing the implementation, and its values.
+ENV_VAR = "TOPOWRESTLE_KERNELS"
+BACKENDS = ("numba", "numpy")
+DEFAULT_BACKEND = "numba"
+#: Where the compiled kernels are cached unless NUMBA_CACHE_DIR or TOPOWRESTLE_NUMBA_CACHE says otherwise.
+DEFAULT_CACHE_DIR = REPO_ROOT / "var" / "numba-cache"
+
+
+class KernelConfigError(ValueError):
+    """TOPOWRESTLE_KERNELS holds something other than one of ``BACKENDS``."""
+
+
+def _backend_from_env() -> str:
+    value = os.environ.get(ENV_VAR, DEFAULT_BACKEND).strip().lower() or DEFAULT_BACKEND
+    if value not in BACKENDS:
+        raise KernelConfigError(f"{ENV_VAR}={value!r}: choose one of {', '.join(BACKENDS)}")
+    return value
+
+
+def cache_dir() -> Path:
+    """The directory numba caches compiled kernels in (created when needed)."""
+    chosen = os.environ.get("NUMBA_CACHE_DIR") or os.environ.get("TOPOWRESTLE_NUMBA_CACHE") or str(DEFAULT_CACHE_DIR)
+    return Path(chosen)
+
+
+def _configure_cache() -> None:
+    # Must run before the first `import numba`: numba reads NUMBA_CACHE_DIR once, when imported.
+    if "numba" in sys.modules:
+        return
+    os.environ["NUMBA_CACHE_DIR"] = str(cache_dir())
+
+
+_backend = _backend_from_env()
+_configure_cache()
+
+
+def backend() -> str:
+    """The implementation in force: ``"numba"`` (compiled kernels) or ``"numpy"`` (the reference)."""
+    return _backend
+
+
+def compiled() -> bool:
+    """True when the public hot-path functions run their compiled kernels."""
+    return _backend == "numba"
+
+
+@contextmanager
+def use(name: str) -> Iterator[None]:
+    """Run the block with backend ``name`` (``"numba"`` or ``"numpy"``), then restore the previous one."""
+    global _backend
+    if name not in BACKENDS:
+        raise KernelConfigError(f"unknown kernel backend {name!r}: choose one of {', '.join(BACKENDS)}")
+    previous, _backend = _backend, name
+    try:
+        yield
+    finally:
+        _backend = previous
+
+
+def jit(fn: Callable[..., Any]) -> Callable[..., Any]:
+    """numba.njit with the project's options: cached on disk, no fastmath (results must match the
+    numpy reference to ~1e-10, so no reassociation), numpy's error model (1/0 gives inf like numpy,
+    no ZeroDivisionError checks), and the GIL released (ticks of several matches may run in threads)."""
+    import numba
+
+    return numba.njit(cache=True, fastmath=False, error_model="numpy", nogil=True)(fn)
+
+
+def warm() -> dict[str, float]:
+    """Compile (or load from the cache) every kernel by calling it once on real data.
+
+    Returns seconds per kernel group. Runs the compiled path whatever the switch says."""
+    import numpy as np
+
+    from topowrestle.body import load_skeleton
+    from topowrestle.control.context import BodyState, PairState, StepContext
+    from topowrestle.control.geometry import segment_distance_rows
+    from topowrestle.topology import desired_writhe_matrix, topology_coordinates, writhe_matrix
+
+    timings: dict[str, float] = {}
+
+    def timed(name: str, fn: Callable[[], object]) -> None:
+        t0 = time.perf_counter()
+        fn()
+        timings[name] = time.perf_counter() - t0
+
+    with use("numba"):
+        t_import = time.perf_counter()
+        import numba  # noqa: F401 — the import's own cost is reported
+
+        timings["import numba"] = time.perf_counter() - t_import
+        skeleton = load_skeleton()
+        q0 = skeleton.neutral()
+        q1 = skeleton.placed(0.5, 0.0, np.pi)
+        bodies: list[BodyState] = []
+
+        def fk() -> None:
+            skeleton.segment_jacobian(skeleton.pose(np.stack([q0, q1])))
+            bodies.extend(BodyState.of(skeleton, q) for q in (q0, q1))
+
+        timed("forward kinematics + segment Jacobian", fk)
+        a, b = bodies
+        timed("writhe matrix + gradient", lambda: (PairState.of(a, b), writhe_matrix(a.segments, b.segments)))
+        pair = PairState.of(a, b)
+        ctx = StepContext.of(skeleton, pair, 0, 1 / 60)
+
+        def capsules() -> None:
+            near = ctx.near_pairs
+            ctx.clearance_jacobian(near)
+            StepContext.of(skeleton, pair, 1, 1 / 60).clearance_jacobian(near)
+            segment_distance_rows(a.segments[:, 0], a.segments[:, 1], b.segments[:, 0], b.segments[:, 1])
+
+        timed("capsule distances", capsules)
+        timed("T_d and topology coordinates",
+              lambda: (desired_writhe_matrix(4, 5, 1.0, (0.1, 0.0), 0.3), topology_coordinates(pair.T[:4, :5])))
+    return timings
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m topowrestle.kernels warm``: compile every kernel into the cache, print the times."""
+    args = sys.argv[1:] if argv is None else argv
+    if args != ["warm"]:
+        print("usage: python -m topowrestle.kernels warm", file=sys.stderr)
+        return 2
+    started = time.perf_counter()
+    timings = warm()
+    for name, seconds in timings.items():
+        print(f"  {name}: {seconds:.2f} s")
+    print(f"kernels ready in {time.perf_counter() - started:.2f} s (cache: {cache_dir()})")
+    return 0
+
+
+if __name__ == "__main__":
+    # Run the imported module's main, not this __main__ copy: the switch lives in topowrestle.kernels.
+    from topowrestle.kernels import main as _main
+
+    raise SystemExit(_main())
