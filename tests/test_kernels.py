@@ -1,0 +1,308 @@
+"""Every compiled kernel against its numpy reference (values and gradients to ~1e-10), on random and
+adversarial inputs, and the TOPOWRESTLE_KERNELS switch.
+
+Each comparison calls the same public function twice, once under ``kernels.use("numpy")`` (the
+reference) and once under ``kernels.use("numba")`` (the kernel), so the dispatch is tested as well.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from topowrestle import kernels
+from topowrestle.body import load_skeleton
+from topowrestle.control.context import NEAR_CLEARANCE, BodyState, PairState, StepContext
+from topowrestle.control.geometry import segment_distance_rows, segment_distances
+from topowrestle.topology import desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
+
+RTOL = 1e-10
+
+
+def both(fn, *args, **kwargs):
+    """(reference result, compiled result) of one call."""
+    with kernels.use("numpy"):
+        ref = fn(*args, **kwargs)
+    with kernels.use("numba"):
+        out = fn(*args, **kwargs)
+    return ref, out
+
+
+def close(ref: np.ndarray, out: np.ndarray) -> None:
+    """Equal to ~1e-10 relative to the array's scale (gradients near a touch are large)."""
+    ref, out = np.asarray(ref), np.asarray(out)
+    assert ref.shape == out.shape
+    assert out.dtype == ref.dtype or (ref.dtype.kind == out.dtype.kind == "i")
+    scale = max(1.0, float(np.abs(ref).max(initial=0.0)))
+    np.testing.assert_allclose(out, ref, rtol=RTOL, atol=RTOL * scale)
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    return load_skeleton()
+
+
+# ---------------------------------------------------------------- forward kinematics + Jacobian
+def random_configurations(skeleton, rng, n):
+    q = skeleton.neutral() + rng.normal(0.0, 0.8, (n, skeleton.dof))
+    q[:, :3] = rng.normal(0.0, 1.0, (n, 3))
+    return q
+
+
+def test_forward_kinematics_matches_reference(skeleton):
+    rng = np.random.default_rng(0)
+    for q in [skeleton.neutral(), skeleton.placed(1.0, -2.0, 2.5), *random_configurations(skeleton, rng, 20)]:
+        ref, out = both(skeleton.pose, q)
+        for field in ("segments", "frames", "axes", "axis_origins", "q"):
+            close(getattr(ref, field), getattr(out, field))
+        close(*both(skeleton.segment_jacobian, ref))
+        close(*both(skeleton.segment_jacobian, q))  # from q: FK inside
+
+
+def test_forward_kinematics_batched_and_strided_input(skeleton):
+    rng = np.random.default_rng(1)
+    Q = random_configurations(skeleton, rng, 5)
+    ref, out = both(skeleton.pose, Q)
+    close(ref.segments, out.segments)
+    close(ref.frames, out.frames)
+    close(*both(skeleton.segment_jacobian, ref))
+    # a non-contiguous view (every other row of a wider array) gives the same answer
+    wide = np.repeat(Q, 2, axis=0)[::2]
+    close(*both(lambda q: skeleton.pose(q).segments, wide))
+
+
+def test_segment_jacobian_matches_finite_differences_when_compiled(skeleton):
+    rng = np.random.default_rng(2)
+    q = random_configurations(skeleton, rng, 1)[0]
+    with kernels.use("numba"):
+        J = skeleton.segment_jacobian(q)
+        h = 1e-6
+        for k in (0, 4, 10, 25, 41):
+            dq = np.zeros(skeleton.dof)
+            dq[k] = h
+            fd = (skeleton.segments(q + dq) - skeleton.segments(q - dq)) / (2 * h)
+            np.testing.assert_allclose(J[..., k], fd, atol=1e-7)
+
+
+# ---------------------------------------------------------------- GLI + gradient of all pairs
+def adversarial_segments() -> tuple[np.ndarray, np.ndarray]:
+    """Pairs that hit every guard: shared endpoints, touching, parallel, collinear, zero length."""
+    s1, s2 = [], []
+
+    def add(a, b, c, d):
+        s1.append([a, b])
+        s2.append([c, d])
+
+    add([0, 0, 0], [1, 0, 0], [1, 0, 0], [2, 1, 0])  # shared endpoint (adjacent segments)
+    add([0, 0, 0], [1, 0, 0], [0, 0, 0], [0, 1, 1])  # shared start
+    add([0, 0, 0], [1, 0, 0], [0.5, 0, 0], [0.5, 1, 0])  # touching: c on a→b
+    add([0, 0, 0], [1, 0, 0], [0.5, -1, 0], [0.5, 1, 0])  # crossing in one plane (N = 0)
+    add([0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0])  # parallel
+    add([0, 0, 0], [1, 0, 0], [0, 1e-13, 0], [1, 1e-13, 0])  # parallel, nearly touching
+    add([0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0])  # collinear
+    add([0, 0, 0], [0, 0, 0], [0, 1, 0], [1, 1, 1])  # zero-length first segment
+    add([0, 0, 0], [1, 0, 0], [0.3, 0.2, 0.1], [0.3, 0.2, 0.1])  # zero-length second segment
+    add([0, 0, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0])  # everything at one point
+    add([0, 0, 0], [1, 0, 0], [0.5, -1, 1e-9], [0.5, 1, 1e-9])  # nearly crossing: a large gradient
+    add([0, 0, 0], [1, 0, 0], [0.5, -1, 1], [0.5, 1, 1])  # a clean skew pair
+    add([0, 0, 0], [1, 0, 0], [1 + 1e-14, 0, 0], [2, 1, 0])  # almost-shared endpoint
+    return np.array(s1, float), np.array(s2, float)
+
+
+def test_writhe_matrix_and_gradient_random(skeleton):
+    rng = np.random.default_rng(3)
+    for n1, n2 in ((20, 20), (1, 7), (6, 1), (3, 5)):
+        s1, s2 = rng.normal(size=(n1, 2, 3)), rng.normal(size=(n2, 2, 3))
+        (T0, g0), (T1, g1) = both(writhe_matrix_and_gradient, s1, s2)
+        close(T0, T1)
+        close(g0, g1)
+        close(*both(writhe_matrix, s1, s2))
+
+
+def test_writhe_matrix_and_gradient_adversarial():
+    s1, s2 = adversarial_segments()
+    # every pair against every pair: 13 × 13 mixes of the cases, and the diagonal is the cases themselves
+    (T0, g0), (T1, g1) = both(writhe_matrix_and_gradient, s1, s2)
+    assert np.all(np.isfinite(T1)) and np.all(np.isfinite(g1))
+    close(T0, T1)
+    # Near a crossing the gradient is a difference of terms of size ~1/distance, so rounding leaves
+    # ~1e-16/distance in either implementation: compare each pair on its own scale, 1/distance.
+    dist = segment_distances(s1[:, None, 0], s1[:, None, 1], s2[None, :, 0], s2[None, :, 1]).distance
+    scale = np.maximum(1.0, 1.0 / np.maximum(dist, 1e-9))[:, :, None, None]
+    assert np.all(np.abs(g1 - g0) <= RTOL * scale * np.maximum(1.0, np.abs(g0)))
+    clean = dist > 1e-6
+    close(g0[clean], g1[clean])
+    diag = np.arange(len(s1))
+    assert np.all(T1[diag[:10], diag[:10]] == 0.0)  # the degenerate cases are guarded to 0 ...
+    assert abs(T1[11, 11]) > 0.01  # ... the clean skew pair is not
+
+
+def test_writhe_matrix_of_two_bodies(skeleton):
+    rng = np.random.default_rng(4)
+    for q0, q1 in zip(random_configurations(skeleton, rng, 5), random_configurations(skeleton, rng, 5),
+                      strict=True):
+        q1[:3] = q0[:3] + rng.normal(0, 0.2, 3)  # close enough to tangle
+        a, b = skeleton.segments(q0), skeleton.segments(q1)
+        (T0, g0), (T1, g1) = both(writhe_matrix_and_gradient, a, b)
+        close(T0, T1)
+        close(g0, g1)
+        (T0, _), (T1, _) = both(writhe_matrix_and_gradient, a, a)  # a body with itself: shared endpoints
+        close(T0, T1)
+
+
+# ---------------------------------------------------------------- capsule distances
+def adversarial_capsule_rows() -> tuple[np.ndarray, ...]:
+    rows = [
+        ([0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]),  # parallel, overlapping in projection
+        ([0, 0, 0], [1, 0, 0], [2, 1, 0], [3, 1, 0]),  # parallel, disjoint projections
+        ([0, 0, 0], [1, 0, 0], [2, 0, 0], [3, 0, 0]),  # collinear
+        ([0, 0, 0], [1, 0, 0], [0.5, 0, 0], [0.5, 1, 0]),  # touching (distance 0)
+        ([0, 0, 0], [1, 0, 0], [0.5, -1, 0], [0.5, 1, 0]),  # crossing
+        ([0, 0, 0], [1, 0, 0], [1, 0, 0], [1, 1, 1]),  # shared endpoint
+        ([0, 0, 0], [0, 0, 0], [0, 1, 0], [1, 1, 0]),  # point vs segment
+        ([0, 0, 0], [1, 0, 0], [0.2, 0.3, 0.4], [0.2, 0.3, 0.4]),  # segment vs point
+        ([0.1, 0.2, 0.3], [0.1, 0.2, 0.3], [0.1, 0.2, 0.3], [0.1, 0.2, 0.3]),  # point on point
+        ([0, 0, 0], [1, 0, 0], [-0.5, 0.5, 0], [-0.5, 0.5, 1]),  # closest at an endpoint (clamped s)
+        ([0, 0, 0], [1, 0, 0], [0.3, 1, 1], [0.6, 1, 1 + 1e-13]),  # nearly parallel
+    ]
+    return tuple(np.array(col, float) for col in zip(*rows, strict=True))
+
+
+def compare_distances(ref, out) -> None:
+    for field in ("distance", "s", "t", "normal", "gradient"):
+        close(getattr(ref, field), getattr(out, field))
+
+
+def test_segment_distances_adversarial_and_random():
+    compare_distances(*both(segment_distance_rows, *adversarial_capsule_rows()))
+    rng = np.random.default_rng(5)
+    pts = rng.normal(size=(4, 200, 3))
+    compare_distances(*both(segment_distance_rows, *pts))
+    compare_distances(*both(segment_distances, pts[0][:10, None], pts[1][:10, None], pts[2][None, :7],
+                            pts[3][None, :7]))  # broadcast form
+    compare_distances(*both(segment_distance_rows, *(np.zeros((0, 3)),) * 4))  # no rows
+
+
+def step_context(skeleton, q0, q1, side):
+    pair = PairState.of(BodyState.of(skeleton, q0), BodyState.of(skeleton, q1))
+    return StepContext.of(skeleton, pair, side, 1 / 60)
+
+
+def test_near_pairs_and_clearance_jacobian(skeleton):
+    rng = np.random.default_rng(6)
+    seen = 0
+    for _ in range(8):
+        q0 = skeleton.neutral() + rng.normal(0, 0.3, skeleton.dof)
+        q1 = skeleton.placed(*rng.uniform(0.1, 0.45, 2), rng.uniform(-np.pi, np.pi),
+                             q=skeleton.neutral() + rng.normal(0, 0.3, skeleton.dof))
+        q0[:3] = skeleton.neutral()[:3]
+        for side in (0, 1):
+            with kernels.use("numpy"):
+                ref_ctx = step_context(skeleton, q0, q1, side)
+                ref = ref_ctx.near_pairs
+                ref_J = ref_ctx.clearance_jacobian(ref)
+            with kernels.use("numba"):
+                ctx = step_context(skeleton, q0, q1, side)
+                out = ctx.near_pairs
+                out_J = ctx.clearance_jacobian(out)
+            np.testing.assert_array_equal(out.i, ref.i)
+            np.testing.assert_array_equal(out.j, ref.j)
+            close(ref.clearance, out.clearance)
+            close(ref.gradient, out.gradient)
+            close(ref_J, out_J)
+            assert np.all(out.clearance < NEAR_CLEARANCE)
+            seen += len(out.i)
+    assert seen > 20  # the bodies were close enough for the test to mean something
+
+
+# ---------------------------------------------------------------- T_d
+@pytest.mark.parametrize("n1, n2", [(1, 1), (1, 6), (5, 1), (4, 5), (7, 7), (10, 3)])
+def test_desired_writhe_matrix(n1, n2):
+    rng = np.random.default_rng(n1 * 10 + n2)
+    cases = [(1.0, (0.0, 0.0), np.pi / 4), (-2.5, (0.3, -0.2), 0.0), (0.7, (0.0, 0.0), -np.pi / 4),
+             (1.0, (0.49, 0.49), 0.1), (1.0, (3.0, 3.0), 0.0),  # every point outside: zeros
+             (0.0, (0.1, 0.1), 0.3)]
+    cases += [(rng.normal(), tuple(rng.uniform(-0.6, 0.6, 2)), rng.uniform(-np.pi / 4, np.pi / 4))
+              for _ in range(20)]
+    for w, c, d in cases:
+        close(*both(desired_writhe_matrix, n1, n2, w, c, d))
+
+
+# ---------------------------------------------------------------- a whole tick
+def test_a_duel_follows_the_same_trajectory_with_either_backend(skeleton):
+    from topowrestle.control.duel import Duel
+    from topowrestle.control.moves import load_moves
+    from topowrestle.control.simulate import start_configurations
+
+    move = load_moves(skeleton)["rear_choke"]
+    finals = []
+    for name in ("numpy", "numba"):
+        with kernels.use(name):
+            duel = Duel(skeleton, *start_configurations(skeleton, move))
+            duel.set_roles(0, move)
+            duel.set_drag(1, 0, skeleton.end_effectors["right_hand"], 1.0, np.array([0.3, -0.4, 1.2]))
+            for _ in range(40):
+                duel.tick()
+            finals.append(np.concatenate([duel.q(0), duel.q(1)]))
+    np.testing.assert_allclose(finals[1], finals[0], atol=1e-9)
+
+
+# ---------------------------------------------------------------- the switch
+PROBE = """
+import json, sys
+import numpy as np
+from topowrestle import kernels
+from topowrestle.body import load_skeleton
+from topowrestle.control.duel import Duel
+sk = load_skeleton()
+duel = Duel(sk, sk.neutral(), sk.placed(0.5, 0.0, np.pi))
+duel.tick()
+print(json.dumps({"backend": kernels.backend(), "numba_imported": "numba" in sys.modules,
+                  "kernel_modules": sorted(m for m in sys.modules if m.endswith("_kernels"))}))
+"""
+
+
+def probe(value: str | None) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != kernels.ENV_VAR}
+    if value is not None:
+        env[kernels.ENV_VAR] = value
+    return subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_switch_numpy_runs_the_reference_path_and_never_imports_numba():
+    result = probe("numpy")
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report == {"backend": "numpy", "numba_imported": False, "kernel_modules": []}
+
+
+def test_default_runs_the_compiled_kernels():
+    result = probe(None)
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert report["backend"] == "numba" and report["numba_imported"]
+    assert {"topowrestle.body._fk_kernels", "topowrestle.topology._gli_kernels",
+            "topowrestle.control._kernels"} <= set(report["kernel_modules"])
+
+
+def test_switch_refuses_an_unknown_value_with_a_clear_error():
+    result = probe("fortran")
+    assert result.returncode != 0
+    assert "TOPOWRESTLE_KERNELS='fortran'" in result.stderr and "numba, numpy" in result.stderr
+
+
+def test_use_restores_the_previous_backend_and_refuses_unknown_names():
+    before = kernels.backend()
+    with kernels.use("numpy"):
+        assert not kernels.compiled()
+        with kernels.use("numba"):
+            assert kernels.compiled()
+        assert kernels.backend() == "numpy"
+    assert kernels.backend() == before
+    with pytest.raises(kernels.KernelConfigError), kernels.use("cuda"):
+        pass
