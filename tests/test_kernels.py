@@ -76,6 +76,14 @@ def test_forward_kinematics_batched_and_strided_input(skeleton):
     close(*both(lambda q: skeleton.pose(q).segments, wide))
 
 
+def test_center_of_mass_and_its_jacobian(skeleton):
+    rng = np.random.default_rng(7)
+    for q in random_configurations(skeleton, rng, 5):
+        pose = skeleton.pose(q)
+        close(*both(skeleton.center_of_mass, pose))
+        close(*both(skeleton.com_jacobian, skeleton.segment_jacobian(pose)))
+
+
 def test_segment_jacobian_matches_finite_differences_when_compiled(skeleton):
     rng = np.random.default_rng(2)
     q = random_configurations(skeleton, rng, 1)[0]
@@ -231,6 +239,24 @@ def test_desired_writhe_matrix(n1, n2):
               for _ in range(20)]
     for w, c, d in cases:
         close(*both(desired_writhe_matrix, n1, n2, w, c, d))
+
+
+def test_topology_coordinates(skeleton):
+    from topowrestle.topology import topology_coordinates
+
+    rng = np.random.default_rng(8)
+    single = np.zeros((4, 5))
+    single[2, 3] = 0.7
+    diagonal = np.diag([0.2, -0.3, 0.4, 0.1])
+    cases = [rng.normal(size=(n1, n2)) for n1, n2 in ((1, 1), (3, 7), (7, 3), (20, 20))]
+    cases += [np.zeros((3, 4)), single, diagonal, diagonal[::-1], np.full((5, 5), 1e-13)]
+    with kernels.use("numpy"):
+        T_choke = writhe_matrix_and_gradient(skeleton.segments(skeleton.neutral()),
+                                             skeleton.segments(skeleton.placed(-0.3, 0.0, 0.0)))[0]
+    cases.append(T_choke[:7, :4])
+    for T in cases:
+        ref, out = both(topology_coordinates, T)
+        close(np.array([ref.writhe, *ref.center, ref.density]), np.array([out.writhe, *out.center, out.density]))
 
 
 # ---------------------------------------------------------------- a whole tick

@@ -135,6 +135,8 @@ def warm() -> dict[str, float]:
         def fk() -> None:
             skeleton.segment_jacobian(skeleton.pose(np.stack([q0, q1])))
             bodies.extend(BodyState.of(skeleton, q) for q in (q0, q1))
+            for body in bodies:
+                body.com, body.com_jacobian  # noqa: B018 — cached properties: compiled on first use
 
         timed("forward kinematics + segment Jacobian", fk)
         a, b = bodies

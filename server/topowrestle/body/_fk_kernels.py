@@ -125,3 +125,34 @@ def segment_jacobian(segments, axes, origins, moves):  # pragma: no cover - comp
                     out[bi, s, e, 1, k] = (wz * px - wx * pz) - (wz * ox - wx * oz)
                     out[bi, s, e, 2, k] = (wx * py - wy * px) - (wx * oy - wy * ox)
     return out
+
+
+@jit
+def com_jacobian(jacobian, weights):  # pragma: no cover - compiled
+    """∂com/∂q (3, dof) = ½ Σ_n w_n (J[n, 0] + J[n, 1]); ``weights`` (n,) the mass fractions."""
+    n, dof = jacobian.shape[0], jacobian.shape[3]
+    out = np.zeros((3, dof))
+    for s in range(n):
+        w = weights[s]
+        for e in range(2):
+            for c in range(3):
+                for k in range(dof):
+                    out[c, k] += w * jacobian[s, e, c, k]
+    for c in range(3):
+        for k in range(dof):
+            out[c, k] *= 0.5
+    return out
+
+
+@jit
+def center_of_mass(segments, masses):  # pragma: no cover - compiled
+    """Centre of mass (3,) of segments (n, 2, 3) with each mass at its segment's midpoint."""
+    out = np.zeros(3)
+    total = 0.0
+    for s in range(segments.shape[0]):
+        total += masses[s]
+        for c in range(3):
+            out[c] += masses[s] * (0.5 * (segments[s, 0, c] + segments[s, 1, c]))
+    for c in range(3):
+        out[c] /= total
+    return out

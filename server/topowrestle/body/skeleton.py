@@ -344,12 +344,20 @@ class Skeleton:
 
     def center_of_mass(self, pose: Pose) -> np.ndarray:
         """Whole-body centre of mass (3,) in world metres; each segment's mass sits at its midpoint."""
+        if kernels.compiled() and pose.segments.ndim == 3:
+            from topowrestle.body._fk_kernels import center_of_mass
+
+            return center_of_mass(np.ascontiguousarray(pose.segments), self.masses)
         mid = pose.segments.mean(axis=1)
         return self.masses @ mid / self.masses.sum()
 
     def com_jacobian(self, segment_jacobian: np.ndarray) -> np.ndarray:
         """∂(centre of mass)/∂q (3, dof) from ``segment_jacobian`` (n, 2, 3, dof)."""
         w = self.masses / self.masses.sum()
+        if kernels.compiled() and segment_jacobian.ndim == 4:
+            from topowrestle.body._fk_kernels import com_jacobian
+
+            return com_jacobian(np.ascontiguousarray(segment_jacobian), w)
         return np.einsum("n,nkid->id", w, segment_jacobian) * 0.5
 
     def chain_pair_index(self, row_chain: str, col_chain: str) -> tuple[np.ndarray, tuple[int, int]]:

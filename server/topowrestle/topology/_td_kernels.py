@@ -55,3 +55,44 @@ def desired(n1, n2, w, c1, c2, d, points_per_row):  # pragma: no cover - compile
         for j in range(n2):
             out[i, j] *= scale
     return out
+
+
+@jit
+def moments(T):  # pragma: no cover - compiled
+    """Sums of ``topology_coordinates`` for T (n1, n2): writhe ΣT, mass Σ|T|, the mass centres
+    v̄, ū (unit square) and the central second moments μuu, μvv, μuv, each normalised by the mass
+    (the last five 0 when the mass is 0). Same formulas, cell centres (i + ½)/n."""
+    n1, n2 = T.shape
+    rows = np.zeros(n1)
+    cols = np.zeros(n2)
+    writhe = 0.0
+    mass = 0.0
+    for i in range(n1):
+        for j in range(n2):
+            x = T[i, j]
+            writhe += x
+            m = abs(x)
+            rows[i] += m
+            cols[j] += m
+    for i in range(n1):
+        mass += rows[i]
+    if mass <= 0.0:
+        return writhe, mass, 0.0, 0.0, 0.0, 0.0, 0.0
+    v_bar = 0.0
+    for i in range(n1):
+        v_bar += rows[i] * ((i + 0.5) / n1)
+    u_bar = 0.0
+    for j in range(n2):
+        u_bar += cols[j] * ((j + 0.5) / n2)
+    v_bar /= mass
+    u_bar /= mass
+    mu_uu = mu_vv = mu_uv = 0.0
+    for j in range(n2):
+        du = (j + 0.5) / n2 - u_bar
+        mu_uu += cols[j] * (du * du)
+    for i in range(n1):
+        dv = (i + 0.5) / n1 - v_bar
+        mu_vv += rows[i] * (dv * dv)
+        for j in range(n2):
+            mu_uv += dv * abs(T[i, j]) * ((j + 0.5) / n2 - u_bar)
+    return writhe, mass, v_bar, u_bar, mu_uu / mass, mu_vv / mass, mu_uv / mass

@@ -73,6 +73,13 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
     d = 0; if the spread is isotropic (μuu ≈ μvv and μuv ≈ 0, e.g. a single cell), d = 0.
     """
     arr = _as_writhe_matrix(T)
+    if kernels.compiled():  # the same sums in one compiled pass
+        from topowrestle.topology._td_kernels import moments
+
+        writhe, mass, v_bar, u_bar, mu_uu, mu_vv, mu_uv = moments(np.ascontiguousarray(arr))
+        if mass <= MASS_EPS:
+            return TopologyCoordinates(writhe, (0.0, 0.0), 0.0)
+        return _from_moments(writhe, v_bar, u_bar, mu_uu, mu_vv, mu_uv)
     n1, n2 = arr.shape
     writhe = float(arr.sum())
     m = np.abs(arr)
@@ -90,6 +97,12 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
     mu_uu = float(cols @ (du * du)) / mass
     mu_vv = float(rows @ (dv * dv)) / mass
     mu_uv = float(dv @ m @ du) / mass
+    return _from_moments(writhe, v_bar, u_bar, mu_uu, mu_vv, mu_uv)
+
+
+def _from_moments(writhe: float, v_bar: float, u_bar: float, mu_uu: float, mu_vv: float,
+                  mu_uv: float) -> TopologyCoordinates:
+    """Center and density from the mass centre and the central second moments (spec §2)."""
     spread = mu_uu + mu_vv
     if spread <= SPREAD_EPS or math.hypot(mu_uu - mu_vv, 2.0 * mu_uv) <= ISOTROPY_EPS * spread:
         density = 0.0
