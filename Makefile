@@ -10,7 +10,7 @@ PY_STAMP := $(VENV)/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: help setup run test lint bench clean client system-packages test-js
+.PHONY: help setup run test lint bench clean client system-packages test-js kernels
 
 help:
 	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
@@ -27,8 +27,17 @@ $(PY_STAMP): requirements.lock pyproject.toml
 	@$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
+# The hot path's numba kernels, compiled once into var/numba-cache (~20 s cold; later processes load
+# them in well under a second). numba recompiles by itself when a kernel's source changes; this stamp
+# only makes `make setup` pay that once, before the tests or the FSM build would.
+KERNEL_STAMP := var/numba-cache/.warm
+$(KERNEL_STAMP): server/topowrestle/kernels.py $(wildcard server/topowrestle/*/_*kernels.py) | $(PY_STAMP)
+	@echo ">> compiling the numba kernels (python -m topowrestle.kernels warm)"
+	@$(BIN)/python -m topowrestle.kernels warm
+	@touch $@
+
 # The FSM is built from the designed moves and the skeleton (deterministic, ~15 s on two cores).
-shared/fsm.json: shared/skeleton.json $(wildcard shared/moves/*.json) | $(PY_STAMP)
+shared/fsm.json: shared/skeleton.json $(wildcard shared/moves/*.json) | $(PY_STAMP) $(KERNEL_STAMP)
 	@echo ">> building the wrestling FSM (shared/fsm.json) from shared/moves"
 	@$(BIN)/topowrestle fsm build
 
@@ -58,7 +67,9 @@ system-packages:
 test-js: $(NPM_STAMP)
 	@cd $(CLIENT) && npx vitest run
 
-setup: $(PY_STAMP) shared/fsm.json client
+kernels: $(KERNEL_STAMP)
+
+setup: $(PY_STAMP) $(KERNEL_STAMP) shared/fsm.json client
 
 run: setup
 	@$(BIN)/topowrestle serve --host $(HOST) --port $(PORT)

@@ -35,8 +35,13 @@ COPY shared ./shared
 COPY client_web/placeholder.html ./client_web/placeholder.html
 COPY --from=client /client_web/dist ./client_web/dist
 # The posture editor's user move library (Settings.user_dir = REPO_ROOT/var), writable by the server.
-RUN mkdir -p /app/var && chown topowrestle /app/var
+# The compiled numba kernels live beside it, not in it (compose mounts a volume on /app/var).
+ENV TOPOWRESTLE_NUMBA_CACHE=/app/numba-cache
+RUN mkdir -p /app/var /app/numba-cache && chown topowrestle /app/var /app/numba-cache
 USER topowrestle
+# Compile the hot path's kernels at build time, so the server starts warm (numba recompiles once into
+# the same writable cache if the image runs on a CPU of another kind than the build machine's).
+RUN python -m topowrestle.kernels warm
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \
     CMD ["python", "-c", "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]

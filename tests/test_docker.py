@@ -168,6 +168,23 @@ def test_the_runtime_stage_runs_as_a_non_root_user_with_a_healthcheck_on_port_80
     assert (args.command, args.host, args.port) == ("serve", "0.0.0.0", 8000)
 
 
+def test_the_image_compiles_the_kernels_at_build_time_into_a_cache_the_server_can_write():
+    runtime = stages()[-1]
+    envs = " ".join(a for i, a in runtime if i == "ENV")
+    cache = re.search(r"TOPOWRESTLE_NUMBA_CACHE=(\S+)", envs)
+    assert cache, "the runtime stage must point the kernel cache at a fixed directory"
+    steps = [(i, a) for i, a in runtime if i in ("RUN", "USER", "COPY")]
+    (warm,) = [k for k, (i, a) in enumerate(steps) if i == "RUN" and "topowrestle.kernels warm" in a]
+    # compiled as the user that runs the server (so it may also write there), after the sources are in
+    user = [a for i, a in steps[:warm] if i == "USER"]
+    assert user and user[-1] not in ("root", "0")
+    assert any(i == "COPY" and a.startswith("server ") for i, a in steps[:warm])
+    made = " ".join(a for i, a in steps[:warm] if i == "RUN")
+    assert cache.group(1) in made and "chown topowrestle" in made
+    # not under /app/var, which compose mounts as a volume (it would hide the build-time cache)
+    assert not cache.group(1).startswith("/app/var")
+
+
 def test_the_dockerfile_copies_files_that_exist_and_bakes_in_no_secrets():
     for instruction, args in dockerfile_instructions():
         if instruction in ("ENV", "ARG", "LABEL"):

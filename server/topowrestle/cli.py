@@ -34,6 +34,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"topowrestle serve: {exc}", file=sys.stderr)
         return 2
+    from topowrestle import kernels
+
+    kernels.preload_in_background()  # the compiled kernels load while the server starts listening
     try:
         serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
     except ListenError as exc:

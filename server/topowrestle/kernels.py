@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -154,6 +155,17 @@ def warm() -> dict[str, float]:
         timed("T_d and topology coordinates",
               lambda: (desired_writhe_matrix(4, 5, 1.0, (0.1, 0.0), 0.3), topology_coordinates(pair.T[:4, :5])))
     return timings
+
+
+def preload_in_background() -> threading.Thread | None:
+    """Load every kernel from the cache (compiling what is missing) in a daemon thread, so a server
+    answers /healthz at once and its first match does not stall its event loop on ~1 s of loading.
+    Does nothing (returns None) when the reference path is selected."""
+    if not compiled():
+        return None
+    thread = threading.Thread(target=warm, name="topowrestle-kernels-preload", daemon=True)
+    thread.start()
+    return thread
 
 
 def main(argv: list[str] | None = None) -> int:
