@@ -6,9 +6,11 @@ pinned to another CPU when there is one. Per N: the achieved tick rate of every 
 by the server over the measured window), tick wall time p50/p99 (the server's per-match loop
 figures), and the snapshot delivery lag seen by the bots (arrival − the start of the tick that made
 the snapshot, on the shared monotonic clock: tick compute + queueing + loopback). Target (issue 5):
-8 matches at 60 Hz on one core with p99 tick ≤ 16 ms.
+8 matches at 60 Hz on one core with p99 tick ≤ 16 ms; issue 17 (compiled kernels): ≥ 20. The full run
+ends with a capacity search (8, 12, 16, … matches until one count fails the criteria) that reports the
+most matches one core holds.
 
-Bounded: at most 8 matches, ``MEASURE_S`` seconds each after a warm-up, every process stopped.
+Bounded: at most 40 matches, ``MEASURE_S`` seconds each after a warm-up, every process stopped.
 """
 
 from __future__ import annotations
@@ -97,6 +99,35 @@ def _measure(n: int, seconds: float, overrides: dict) -> dict:
             os.sched_setaffinity(0, old)
 
 
+#: Issue 17's capacity criteria: every match at 60 Hz (within 1 Hz, the window's edge effects), the
+#: slowest match's tick p99 within one 16.7 ms frame, no skipped tick.
+CAPACITY_MIN_HZ = 59.0
+CAPACITY_P99_MS = 16.0
+#: The match counts tried by the capacity search, in order; it stops at the first that fails.
+CAPACITY_STEPS = (8, 12, 16, 20, 24, 28, 32, 40)
+
+
+def _passes(r: dict) -> bool:
+    return min(r["rates"]) >= CAPACITY_MIN_HZ and r["p99"] <= CAPACITY_P99_MS and r["skipped"] == 0
+
+
+def capacity(seconds: float, steps: tuple[int, ...] = CAPACITY_STEPS) -> tuple[int, list[tuple[int, dict]]]:
+    """The most concurrent matches one server core holds at 60 Hz (``_passes``), trying ``steps`` in
+    order until one fails; returns (that count or 0, every run's figures)."""
+    best, runs = 0, []
+    for n in steps:
+        r = _measure(n, seconds, {})
+        runs.append((n, r))
+        ok = _passes(r)
+        print(f"  capacity {n} matches: {'holds' if ok else 'fails'} — rate {min(r['rates']):.1f}–"
+              f"{max(r['rates']):.1f} Hz, tick p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms, "
+              f"CPU p50 {r['cpu_p50']:.2f} ms, {r['skipped']} skipped")
+        if not ok:
+            break
+        best = n
+    return best, runs
+
+
 def run(quick: bool) -> list[Row]:
     """Rows: per N, tick wall time p50/p99 with the achieved rate and snapshot lag in the note."""
     seconds = QUICK_MEASURE_S if quick else MEASURE_S
@@ -117,4 +148,10 @@ def run(quick: bool) -> list[Row]:
                 f"tick CPU p50 {r['cpu_p50']:.2f} ms; {r['overruns']} overruns, {r['skipped']} ticks skipped")
         print(f"  {n} matches{variant}: tick p50 {r['p50']:.2f} ms, p99 {r['p99']:.2f} ms; {note}")
         rows.append(Row(f"server, {n} matches{variant}: tick", r["p50"], r["p99"], note))
+    if not quick:
+        best, runs = capacity(seconds)
+        last_n, last = runs[-1]
+        rows.append(Row(f"server capacity: {best} matches per core at 60 Hz", last["p50"], last["p99"],
+                        f"largest count with every match ≥ {CAPACITY_MIN_HZ:g} Hz, p99 tick ≤ "
+                        f"{CAPACITY_P99_MS:g} ms, no skipped tick (last run: {last_n} matches); target ≥ 20"))
     return rows
