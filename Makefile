@@ -84,4 +84,4 @@ bench: setup
 	@OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/topowrestle bench $(BENCH_ARGS)
 
 clean:
-	rm -rf $(VENV) client_web/node_modules client_web/dist test-artifacts
+	rm -rf $(VENV) client_web/node_modules client_web/dist test-artifacts var/numba-cache

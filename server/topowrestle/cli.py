@@ -36,7 +36,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         return 2
     from topowrestle import kernels
 
-    kernels.preload_in_background()  # the compiled kernels load while the server starts listening
+    kernels.preload()  # a server that answers /healthz has its compiled kernels loaded
     try:
         serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
     except ListenError as exc:

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import os
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -157,15 +156,15 @@ def warm() -> dict[str, float]:
     return timings
 
 
-def preload_in_background() -> threading.Thread | None:
-    """Load every kernel from the cache (compiling what is missing) in a daemon thread, so a server
-    answers /healthz at once and its first match does not stall its event loop on ~1 s of loading.
-    Does nothing (returns None) when the reference path is selected."""
+def preload() -> float:
+    """Load every kernel from the cache (compiling what is missing) before a server listens, so that
+    a server that answers /healthz is warm: its first match or editor frame does not stall for the
+    ~1 s of loading. Returns the seconds it took; does nothing (0.0) on the reference path."""
     if not compiled():
-        return None
-    thread = threading.Thread(target=warm, name="topowrestle-kernels-preload", daemon=True)
-    thread.start()
-    return thread
+        return 0.0
+    started = time.perf_counter()
+    warm()
+    return time.perf_counter() - started
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 
 from topowrestle import kernels
-from topowrestle.benchmarks import Row
+from topowrestle.benchmarks import Row, time_calls
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.context import BodyState, PairState, StepContext, chain_rule
 from topowrestle.control.duel import Duel
@@ -84,13 +84,7 @@ def side_by_side(make: Callable[[], Duel], ticks: int, steer: Callable[[Duel], N
 
 def _best(fn: Callable[[], object], repeats: int) -> float:
     """Median of ``repeats`` calls in µs (one warm-up call first)."""
-    fn()
-    out = np.empty(repeats)
-    for k in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        out[k] = time.perf_counter() - t0
-    return float(np.median(out) * 1e6)
+    return time_calls(fn, repeats, warmup=1)[0] * 1e3
 
 
 def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, dict[str, float]]:
