@@ -332,3 +332,19 @@ def test_use_restores_the_previous_backend_and_refuses_unknown_names():
     assert kernels.backend() == before
     with pytest.raises(kernels.KernelConfigError), kernels.use("cuda"):
         pass
+
+
+def test_the_cache_directory_is_chosen_before_numba_is_imported(tmp_path):
+    """NUMBA_CACHE_DIR wins, then TOPOWRESTLE_NUMBA_CACHE, then var/numba-cache in the repository."""
+    code = "import topowrestle.kernels as k, numba; print(numba.config.CACHE_DIR); print(k.cache_dir())"
+    base = {k: v for k, v in os.environ.items() if k not in ("NUMBA_CACHE_DIR", "TOPOWRESTLE_NUMBA_CACHE")}
+    cases = [({}, str(kernels.DEFAULT_CACHE_DIR)),
+             ({"TOPOWRESTLE_NUMBA_CACHE": str(tmp_path / "ours")}, str(tmp_path / "ours")),
+             ({"TOPOWRESTLE_NUMBA_CACHE": str(tmp_path / "ours"), "NUMBA_CACHE_DIR": str(tmp_path / "numba")},
+              str(tmp_path / "numba"))]
+    for extra, expected in cases:
+        # numba imported after topowrestle.kernels, as every kernel module does
+        result = subprocess.run([sys.executable, "-c", code], env={**base, **extra}, capture_output=True, text=True,
+                                timeout=120)
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.split() == [expected, expected]
