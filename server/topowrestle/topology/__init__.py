@@ -9,7 +9,9 @@ Paper §4.1–4.2 and ``shared/design/topology-math.md`` §1–3:
   desired writhe matrix T_d of eq. (3) built from the base matrix I of eq. (4).
 
 Positions are in metres in the world frame; every topology quantity is dimensionless (density in
-radians). Pure numpy, no I/O, vectorised over all segment pairs.
+radians). No I/O; numpy vectorised over all segment pairs, with compiled (numba) kernels beside the
+per-tick functions that the public ones dispatch to (``topowrestle.kernels``; the numpy code stays the
+reference).
 
 Note: re-exporting the function ``gli`` makes the attribute ``topowrestle.topology.gli`` the function,
 not the submodule (``from topowrestle.topology.gli import writhe_matrix`` still works).

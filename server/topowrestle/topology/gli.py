@@ -31,7 +31,9 @@ Speed
 This is the per-tick hot path (20 × 20 segment pairs, gradient included), so there is no Python loop
 per pair: every quantity is a numpy operation over all pairs, and for 400 pairs the call cost is
 dominated by the ~70 numpy calls, not by the arithmetic. The layout below is chosen so that almost
-every grouping the formulas need is a plain slice (a view) rather than a copy.
+every grouping the formulas need is a plain slice (a view) rather than a copy. The writhe matrices
+dispatch to a compiled kernel (``_gli_kernels``, same formulas pair by pair) unless
+``TOPOWRESTLE_KERNELS=numpy``; this code is its reference and test oracle.
 """
 
 from __future__ import annotations
