@@ -31,7 +31,7 @@ $(PY_STAMP): requirements.lock pyproject.toml
 # them in well under a second). numba recompiles by itself when a kernel's source changes; this stamp
 # only makes `make setup` pay that once, before the tests or the FSM build would.
 KERNEL_STAMP := var/numba-cache/.warm
-$(KERNEL_STAMP): server/topowrestle/kernels.py $(wildcard server/topowrestle/*/_*kernels.py) | $(PY_STAMP)
+$(KERNEL_STAMP): $(PY_STAMP) server/topowrestle/kernels.py $(wildcard server/topowrestle/*/_*kernels.py)
 	@echo ">> compiling the numba kernels (python -m topowrestle.kernels warm)"
 	@$(BIN)/python -m topowrestle.kernels warm
 	@touch $@
