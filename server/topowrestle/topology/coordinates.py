@@ -28,6 +28,8 @@ from typing import cast
 import numpy as np
 from numpy.typing import ArrayLike
 
+from topowrestle import kernels
+
 __all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
 
 #: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in docs/topology.md §4): center and density 0.
@@ -73,6 +75,13 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
     d = 0; if the spread is isotropic (μuu ≈ μvv and μuv ≈ 0, e.g. a single cell), d = 0.
     """
     arr = _as_writhe_matrix(T)
+    if kernels.compiled():  # the same sums in one compiled pass
+        from topowrestle.topology._td_kernels import moments
+
+        writhe, mass, v_bar, u_bar, mu_uu, mu_vv, mu_uv = moments(np.ascontiguousarray(arr))
+        if mass <= MASS_EPS:
+            return TopologyCoordinates(writhe, (0.0, 0.0), 0.0)
+        return _from_moments(writhe, v_bar, u_bar, mu_uu, mu_vv, mu_uv)
     n1, n2 = arr.shape
     writhe = float(arr.sum())
     m = np.abs(arr)
@@ -90,6 +99,12 @@ def topology_coordinates(T: ArrayLike) -> TopologyCoordinates:
     mu_uu = float(cols @ (du * du)) / mass
     mu_vv = float(rows @ (dv * dv)) / mass
     mu_uv = float(dv @ m @ du) / mass
+    return _from_moments(writhe, v_bar, u_bar, mu_uu, mu_vv, mu_uv)
+
+
+def _from_moments(writhe: float, v_bar: float, u_bar: float, mu_uu: float, mu_vv: float,
+                  mu_uv: float) -> TopologyCoordinates:
+    """Center and density from the mass centre and the central second moments (spec §2)."""
     spread = mu_uu + mu_vv
     if spread <= SPREAD_EPS or math.hypot(mu_uu - mu_vv, 2.0 * mu_uv) <= ISOTROPY_EPS * spread:
         density = 0.0
@@ -202,6 +217,10 @@ _SPLAT_TABLES: dict[tuple[int, int], _SplatTables] = {}
 def _desired(n1: int, n2: int, w: float, c1: float, c2: float, d: float) -> np.ndarray:
     """:func:`desired_writhe_matrix` without argument checks, for callers whose values are known
     valid (the control tasks, every tick: written for few numpy calls, each of which costs µs)."""
+    if kernels.compiled():  # the same splat, one compiled loop over the points
+        from topowrestle.topology._td_kernels import desired
+
+        return desired(n1, n2, w, c1, c2, d, POINTS_PER_ROW)
     tables = _SPLAT_TABLES.get((n1, n2))
     if tables is None:
         tables = _SPLAT_TABLES[(n1, n2)] = _SplatTables(n1, n2)
