@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from functools import partial
 
 import numpy as np
 
@@ -118,23 +119,26 @@ def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, d
 
                 td_shapes = [skeleton.chain_pair_index(t.attacker_chain, t.defender_chain)[1] for t in move.tangles]
                 stages: dict[str, Callable[[], object]] = {
-                    "FK": lambda q=q: skeleton.pose(q),
-                    "segment Jacobian": lambda pose=pose: skeleton.segment_jacobian(pose),
-                    "GLI + gradient (400 pairs)": lambda pair=pair: writhe_matrix_and_gradient(
-                        pair.attacker.segments, pair.defender.segments),
-                    "chain rule ∂T/∂q": lambda pair=pair: chain_rule(pair.gradient, pair.attacker.jacobian, 0),
+                    "FK": partial(skeleton.pose, q),
+                    "segment Jacobian": partial(skeleton.segment_jacobian, pose),
+                    "GLI + gradient (400 pairs)": partial(writhe_matrix_and_gradient, pair.attacker.segments,
+                                                          pair.defender.segments),
+                    "chain rule ∂T/∂q": partial(chain_rule, pair.gradient, pair.attacker.jacobian, 0),
                     "capsules (near pairs + clearance Jacobian)": fresh_near,
-                    "T_d (per tracked tangle)": lambda shapes=td_shapes: [
-                        desired_writhe_matrix(n1, n2, 1.0, (0.1, -0.1), 0.2) for n1, n2 in shapes],
-                    "assembly (tasks, limits, stacking; T_d in it)": lambda ctx=ctx, tasks=tasks, limits=limits:
-                        build_problem(ctx, tasks, limits, 0.02),
-                    "solve (DAQP)": lambda problem=problem, solver=solver: solver.solve(problem),
-                    "body state (FK + Jacobian + object)": lambda q=q: BodyState.of(skeleton, q),
+                    "T_d (per tracked tangle)": partial(_desired_all, td_shapes),
+                    "assembly (tasks, limits, stacking; T_d in it)": partial(build_problem, ctx, tasks, limits, 0.02),
+                    "solve (DAQP)": partial(solver.solve, problem),
+                    "body state (FK + Jacobian + object)": partial(BodyState.of, skeleton, q),
                 }
                 for stage, fn in stages.items():
                     rows.setdefault(stage, []).append(_best(fn, repeats))
             result[name] = {stage: float(np.median(v)) for stage, v in rows.items()}
     return result
+
+
+def _desired_all(shapes: list[tuple[int, int]]) -> list[np.ndarray]:
+    """T_d of every tracked tangle's block shape (the per-tick T_d stage of the breakdown)."""
+    return [desired_writhe_matrix(n1, n2, 1.0, (0.1, -0.1), 0.2) for n1, n2 in shapes]
 
 
 def _summary(label: str, samples: dict[str, np.ndarray]) -> tuple[str, float, float, float]:
