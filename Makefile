@@ -31,9 +31,9 @@ $(PY_STAMP): requirements.lock pyproject.toml
 # them in well under a second). numba recompiles by itself when a kernel's source changes; this stamp
 # only makes `make setup` pay that once, before the tests or the FSM build would.
 KERNEL_STAMP := var/numba-cache/.warm
-$(KERNEL_STAMP): $(PY_STAMP) server/topowrestle/kernels.py $(wildcard server/topowrestle/*/_*kernels.py)
-	@echo ">> compiling the numba kernels (python -m topowrestle.kernels warm)"
-	@$(BIN)/python -m topowrestle.kernels warm
+$(KERNEL_STAMP): $(PY_STAMP) server/topowrestle/kernels.py server/topowrestle/warmup.py $(wildcard server/topowrestle/*/_*kernels.py)
+	@echo ">> compiling the numba kernels (python -m topowrestle.warmup)"
+	@$(BIN)/python -m topowrestle.warmup
 	@touch $@
 
 # The FSM is built from the designed moves and the skeleton (deterministic, ~15 s on two cores).

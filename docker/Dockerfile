@@ -41,7 +41,7 @@ RUN mkdir -p /app/var /app/numba-cache && chown topowrestle /app/var /app/numba-
 USER topowrestle
 # Compile the hot path's kernels at build time, so the server starts warm (numba recompiles once into
 # the same writable cache if the image runs on a CPU of another kind than the build machine's).
-RUN python -m topowrestle.kernels warm
+RUN python -m topowrestle.warmup
 EXPOSE 8000
 HEALTHCHECK --interval=10s --timeout=3s --start-period=20s --retries=3 \
     CMD ["python", "-c", "import urllib.request, sys; sys.exit(urllib.request.urlopen('http://127.0.0.1:8000/healthz', timeout=2).status != 200)"]

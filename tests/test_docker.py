@@ -174,7 +174,7 @@ def test_the_image_compiles_the_kernels_at_build_time_into_a_cache_the_server_ca
     cache = re.search(r"TOPOWRESTLE_NUMBA_CACHE=(\S+)", envs)
     assert cache, "the runtime stage must point the kernel cache at a fixed directory"
     steps = [(i, a) for i, a in runtime if i in ("RUN", "USER", "COPY")]
-    (warm,) = [k for k, (i, a) in enumerate(steps) if i == "RUN" and "topowrestle.kernels warm" in a]
+    (warm,) = [k for k, (i, a) in enumerate(steps) if i == "RUN" and "topowrestle.warmup" in a]
     # compiled as the user that runs the server (so it may also write there), after the sources are in
     user = [a for i, a in steps[:warm] if i == "USER"]
     assert user and user[-1] not in ("root", "0")

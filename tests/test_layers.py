@@ -12,7 +12,7 @@ import topowrestle
 PACKAGE = Path(topowrestle.__file__).parent
 #: Each core layer and what it may import (itself, the layers below it, the package's top-level modules).
 CORE = ("body", "topology", "control", "fsm")
-TOP_LEVEL = {"topowrestle", "topowrestle.files"}
+TOP_LEVEL = {"topowrestle", "topowrestle.files", "topowrestle.kernels"}
 
 
 def module_name(path: Path) -> str:

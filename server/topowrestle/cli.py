@@ -34,12 +34,12 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"topowrestle serve: {exc}", file=sys.stderr)
         return 2
-    from topowrestle import kernels
+    from topowrestle import kernels, warmup
 
-    seconds = kernels.preload()  # a server that answers /healthz has its compiled kernels loaded
+    seconds = warmup.preload()  # a server that answers /healthz has its compiled kernels loaded
     if seconds > 2.0:  # a cold cache: say why the start took long, and how to pay it ahead
         print(f"topowrestle serve: compiled the numba kernels in {seconds:.1f} s (cache {kernels.cache_dir()}; "
-              "`python -m topowrestle.kernels warm` does this ahead)", file=sys.stderr)
+              "`python -m topowrestle.warmup` does this ahead)", file=sys.stderr)
     try:
         serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
     except ListenError as exc:
