@@ -10,6 +10,8 @@ import pytest
 from topowrestle.body import load_skeleton
 from topowrestle.control.moves import load_moves
 from topowrestle.control.simulate import kneel_script, run_scenario, tangle_label
+from topowrestle.match.rules import escape_rule
+from topowrestle.match.settings import Settings
 
 HZ = 60
 TEN_SECONDS = 10 * HZ
@@ -38,7 +40,7 @@ def assert_physically_sound(result) -> None:
 @pytest.mark.parametrize("move_name", ["rear_choke", "full_nelson"])
 def test_attacker_reaches_and_holds_the_hold_against_an_idle_defender(skeleton, moves, move_name):
     move = moves[move_name]
-    result = run_scenario(skeleton, move, [], TEN_SECONDS)
+    result = run_scenario(skeleton, move, [], TEN_SECONDS, ends=escape_rule(Settings()))
     for tangle in move.tangles:
         writhe = result.writhe[tangle_label(tangle)]
         within = np.abs(writhe - tangle.writhe) <= 0.15
@@ -57,7 +59,8 @@ def test_attack_targets_move_gradually(skeleton, moves):
 
 def test_defender_who_kneels_as_the_choke_closes_escapes(skeleton, moves):
     move = moves["rear_choke"]
-    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=0.2), TEN_SECONDS)
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=0.2), TEN_SECONDS,
+                          ends=escape_rule(Settings()))
     neck = move.tangles[0]
     assert result.writhe[tangle_label(neck)].max() < 0.5 * neck.writhe
     assert [event for _, event in result.events] == ["escaped"]
@@ -66,7 +69,8 @@ def test_defender_who_kneels_as_the_choke_closes_escapes(skeleton, moves):
 
 def test_defender_who_kneels_too_late_stays_in_the_choke(skeleton, moves):
     move = moves["rear_choke"]
-    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=3.0), TEN_SECONDS)
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at=3.0), TEN_SECONDS,
+                          ends=escape_rule(Settings()))
     neck = result.writhe[tangle_label(move.tangles[0])]
     assert neck[3 * HZ:].min() > 0.5 * move.tangles[0].writhe  # never let go once the kneel starts
     assert abs(neck[-1] - move.tangles[0].writhe) <= 0.15

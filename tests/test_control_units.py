@@ -234,7 +234,7 @@ def test_duel_rejects_bad_intents(skeleton):
 
 def test_walking_moves_the_root_and_the_feet_at_a_bounded_speed(skeleton):
     duel = Duel(skeleton, skeleton.placed(-2.0, 0, 0), skeleton.neutral())
-    duel.set_walk(1, forward=5.0, left=0.0, turn=0.0)  # clamped to 1 m/s
+    duel.set_walk(1, forward=5.0, left=0.0, turn=0.0, max_speed=1.0, max_turn=2.0)  # clamped to 1 m/s
     start = duel.q(1)
     for _ in range(60):
         duel.tick()

@@ -9,9 +9,10 @@ import pytest
 from topowrestle.bots.brains import make_brain
 from topowrestle.bots.client import poses
 from topowrestle.control.simulate import start_configurations
-from topowrestle.match import ErrorCode, JoinError, MatchLogic, Phase, Settings, build_logic
+from topowrestle.match import ErrorCode, JoinError, MatchLogic, MatchResult, Phase, Settings, build_logic
 from topowrestle.match.headless import HeadlessMatch
 from topowrestle.match.intents import DragMove, DragStart, IkMode, Pick, Ready, Rematch, Walk
+from topowrestle.match.rules import MatchEnd
 from topowrestle.net.protocol import Protocol
 
 FAST = Settings(countdown_s=0.5, intermission_s=0.5, lock_hold_s=1.0, attack_stall_s=3.0)
@@ -45,7 +46,7 @@ def at_start_of(m: HeadlessMatch, move: str, attacker: int = 0) -> None:
 
 def launch(m: HeadlessMatch, move: str, seat: int = 0) -> None:
     at_start_of(m, move, seat)
-    assert move in m.state.offers[seat], m.state.offers
+    assert move in m.state.offered[seat], m.state.offered
     m.tick((seat, Pick(move)))
     assert m.state.phase is Phase.ATTACK and m.state.attack.attacker == seat
 
@@ -172,12 +173,12 @@ def test_intents_the_game_cannot_apply_are_refused_to_their_sender_only(logic):
 # ---------------------------------------------------------------- the FSM in play
 def test_close_enough_the_fsm_offers_moves_and_the_first_pick_attacks(logic):
     m = started(logic)
-    assert m.state.offers == ((), ())
+    assert m.state.offered == ((), ())
     at_start_of(m, "rear_choke")
     assert m.state.phase is Phase.ENGAGED
-    assert "rear_choke" in m.state.offers[0] and m.state.offers[1] == ()  # behind: only seat 0 can attack
+    assert "rear_choke" in m.state.offered[0] and m.state.offered[1] == ()  # behind: only seat 0 can attack
     m.run(2)  # the next snapshot shows the offers
-    assert snapshot_of(m, 0)["moves"] == list(m.state.offers[0])
+    assert snapshot_of(m, 0)["moves"] == list(m.state.offered[0])
     assert snapshot_of(m, 1)["moves"] == [] and snapshot_of(m, "spectators")["moves"] == []
     m.tick((1, Pick("rear_choke")), (0, Pick("rear_choke")))
     assert m.state.attack.attacker == 0 and m.state.attack.move == "rear_choke"
@@ -209,14 +210,14 @@ def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
     assert escape and escape[-1]["seat"] == 1 and m.state.phase is Phase.FREE
     assert m.state.escapes == [0, 1] and m.state.score == [0, 0]
     m.run(3)
-    assert m.state.offers == ((), ())  # cooling down: no new attack right away
+    assert m.state.offered == ((), ())  # cooling down: no new attack right away
 
 
 def test_the_attacker_may_switch_move_mid_way(logic):
     m = started(logic)
     launch(m, "front_headlock")
-    m.run(120, until=lambda s: "double_underhook" in s.offers[0])
-    assert "double_underhook" in m.state.offers[0]
+    m.run(120, until=lambda s: "double_underhook" in s.offered[0])
+    assert "double_underhook" in m.state.offered[0]
     m.tick((0, Pick("double_underhook")))
     switched = m.events("move_switched")[-1]
     assert (switched["previous"], switched["move"]) == ("front_headlock", "double_underhook")
@@ -226,8 +227,8 @@ def test_the_attacker_may_switch_move_mid_way(logic):
 def test_a_defender_holding_a_counter_can_take_over_the_attack(logic):
     m = started(logic)
     launch(m, "front_headlock")
-    m.run(120, until=lambda s: "arm_drag" in s.offers[1])
-    assert "arm_drag" in m.state.offers[1]
+    m.run(120, until=lambda s: "arm_drag" in s.offered[1])
+    assert "arm_drag" in m.state.offered[1]
     m.tick((1, Pick("arm_drag")))
     event = m.events("move_started")[-1]
     assert (event["seat"], event["move"], event["counter"]) == (1, "arm_drag", True)
@@ -290,7 +291,7 @@ def test_after_the_hold_the_seat_is_forfeited_and_the_other_player_wins(logic):
     m.wait(FAST.seat_hold_s)
     m.tick()
     assert [e["kind"] for e in m.events()][-2:] == ["seat_forfeited", "match_over"]
-    assert m.state.result == {"winner": 0, "reason": "forfeit", "score": [0, 0]}
+    assert m.state.result == MatchResult(0, MatchEnd.FORFEIT, (0, 0))
     with pytest.raises(JoinError) as err:
         m.reconnect(b.token)
     assert err.value.code is ErrorCode.BAD_TOKEN
@@ -299,7 +300,7 @@ def test_after_the_hold_the_seat_is_forfeited_and_the_other_player_wins(logic):
 def test_leaving_mid_match_forfeits_at_once(logic):
     m = started(logic)
     m.leave(0)
-    assert m.state.result["winner"] == 1 and m.state.result["reason"] == "forfeit"
+    assert m.state.result.winner == 1 and m.state.result.reason == "forfeit"
     assert not m.state.seats[0].taken
 
 
@@ -321,7 +322,7 @@ def test_rounds_time_out_as_draws_and_the_match_ends_after_max_rounds_then_remat
     m.run(600, until=lambda s: s.phase is Phase.OVER)
     rounds = m.events("round_over")
     assert [(r["round"], r["winner"], r["reason"]) for r in rounds] == [(1, None, "timeout"), (2, None, "timeout")]
-    assert m.state.result == {"winner": None, "reason": "rounds", "score": [0, 0]}
+    assert m.state.result == MatchResult(None, MatchEnd.ROUNDS, (0, 0))
     m.tick((0, Rematch()))
     assert m.state.phase is Phase.OVER
     m.tick((1, Rematch()))
@@ -335,7 +336,7 @@ def test_two_locks_win_the_match(logic):
         assert m.state.round == expected_round
         launch(m, "rear_choke")
         m.run(1200, until=lambda s: s.phase is not Phase.ATTACK)
-    assert m.state.phase is Phase.OVER and m.state.result == {"winner": 0, "reason": "points", "score": [2, 0]}
+    assert m.state.phase is Phase.OVER and m.state.result == MatchResult(0, MatchEnd.POINTS, (2, 0))
 
 
 # ---------------------------------------------------------------- snapshots

@@ -88,8 +88,16 @@ def test_low_progress_before_the_attack_got_going_is_not_an_escape():
     assert feed(AttackClock(0.0), [0.0, 0.05, 0.1, 0.2]) == [None] * 4
 
 
-def test_the_duels_escape_event_ends_the_attack():
-    assert AttackClock(0.0).judge(0.5, 0.1, S, duel_escaped=True) is Verdict.ESCAPE_UNTANGLED
+def test_the_escape_point_follows_escape_progress():
+    # The Duel used to end an attack below a fixed 0.12 itself; now escape_progress alone decides.
+    lower = Settings(escape_progress=0.05)
+    clock = AttackClock(0.0)
+    verdicts = [clock.judge(p, k / 60, lower) for k, p in enumerate([0.2, 0.4, 0.5, 0.3, 0.1, 0.06, 0.04])]
+    assert verdicts[:-1] == [None] * 6 and verdicts[-1] is Verdict.ESCAPE_UNTANGLED
+    assert feed(AttackClock(0.0), [0.2, 0.4, 0.5, 0.3, 0.1])[-1] is Verdict.ESCAPE_UNTANGLED  # default 0.12
+    higher = Settings(escape_progress=0.25)
+    clock = AttackClock(0.0)
+    assert [clock.judge(p, k / 60, higher) for k, p in enumerate([0.4, 0.5, 0.3, 0.2])][-1] is Verdict.ESCAPE_UNTANGLED
 
 
 def test_an_attack_that_stops_progressing_is_escaped_after_attack_stall_s():

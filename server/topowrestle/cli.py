@@ -55,6 +55,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
     from topowrestle.body import load_skeleton
     from topowrestle.control.moves import MoveError, load_moves
     from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
+    from topowrestle.match.rules import escape_rule
+    from topowrestle.match.settings import Settings
 
     skeleton = load_skeleton()
     try:
@@ -81,7 +83,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
             print(f"\r  simulating: tick {tick}/{total}", end="", file=sys.stderr, flush=True)
 
     result = run_scenario(skeleton, moves[args.move], script, args.ticks, dt=1.0 / args.hz, solver=args.solver,
-                          record=args.record is not None, on_progress=progress)
+                          record=args.record is not None, on_progress=progress, ends=escape_rule(Settings()))
     if not args.json and sys.stderr.isatty():
         print(file=sys.stderr)
     if args.record:

@@ -43,20 +43,6 @@ from topowrestle.control.tasks import (
 )
 from topowrestle.topology import TopologyCoordinates, topology_coordinates
 
-#: Attack progress (0..1) is the mean over its tangles of measured writhe / goal writhe, clipped.
-#: An attack that got going (progress ≥ ENGAGED_PROGRESS) and falls back below ESCAPE_PROGRESS has
-#: been escaped: the bodies are back near the untangled state and the attacker must choose again
-#: (paper §4.3–4.4; the FSM refines this with intermediate states).
-ENGAGED_PROGRESS = 0.3
-ESCAPE_PROGRESS = 0.12
-
-
-def attack_escaped(peak: float, progress: float, engaged: float = ENGAGED_PROGRESS,
-                   escape: float = ESCAPE_PROGRESS) -> bool:
-    """The escape rule (one place for the Duel and the match): an attack whose progress once reached
-    ``engaged`` and is now below ``escape``."""
-    return peak >= engaged and progress < escape
-
 #: How fast commanded topology coordinates may move toward a move's goal (per second).
 #: The paper steps the target to (w + Δw, c + Δc, d + Δd) each tick, never jumping (§4.2).
 WRITHE_RATE = 0.35
@@ -104,15 +90,15 @@ class Wrestler:
 
 @dataclass(frozen=True)
 class TickReport:
-    """One tick: both steps' reports (attacker first), the roles, the attack's progress (0..1, None
-    without an attack) and events ("escaped" when the defender got out of the attack)."""
+    """One tick: both steps' reports (attacker first), the roles and the attack's progress (0..1, None
+    without an attack). The Duel only measures: whether an attack is escaped or locked is the match's
+    call (``topowrestle.match.rules``)."""
 
     tick: int
     attacker: int
     steps: tuple[StepReport, StepReport]
     seconds: float
     progress: float | None = None
-    events: tuple[str, ...] = ()
 
 
 class Duel:
@@ -122,7 +108,8 @@ class Duel:
     free phase, where it only fixes the step order). ``move`` (optional) is the attacker's current
     attack; its tangles are tracked with targets approaching the goal coordinates gradually.
     ``track(tangles)`` narrows what the attacker tracks to an explicit tuple (the FSM's next edge,
-    ``topowrestle.fsm``); progress and the escape event still measure the whole move.
+    ``topowrestle.fsm``); progress still measures the whole move. The attack lasts until the caller
+    ends it (``set_roles(attacker, None)``).
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
@@ -136,7 +123,6 @@ class Duel:
         self.attacker = 0
         self.move: Move | None = None
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
-        self.peak_progress = 0.0
         self.tick_count = 0
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
@@ -173,7 +159,6 @@ class Duel:
             self.attacker = attacker
         self.move = move
         self.tracked = None
-        self.peak_progress = 0.0
         self.set_ik_mode(False)
 
     @property
@@ -236,10 +221,13 @@ class Duel:
     def end_drag(self, wrestler: int, drag_id: int) -> None:
         self.wrestlers[wrestler].drags.pop(drag_id, None)
 
-    def set_walk(self, wrestler: int, forward: float, left: float, turn: float) -> None:
-        """Walk intent in the wrestler's own frame: m/s forward and left, rad/s turning (clamped)."""
-        self.wrestlers[wrestler].walk = (float(np.clip(forward, -1.0, 1.0)), float(np.clip(left, -1.0, 1.0)),
-                                         float(np.clip(turn, -2.0, 2.0)))
+    def set_walk(self, wrestler: int, forward: float, left: float, turn: float, *, max_speed: float,
+                 max_turn: float) -> None:
+        """Walk intent in the wrestler's own frame: m/s forward and left, rad/s turning, each clamped to
+        the caller's limits (±``max_speed`` m/s, ±``max_turn`` rad/s: the match's ``Settings``)."""
+        self.wrestlers[wrestler].walk = (float(np.clip(forward, -max_speed, max_speed)),
+                                         float(np.clip(left, -max_speed, max_speed)),
+                                         float(np.clip(turn, -max_turn, max_turn)))
 
     # ------------------------------------------------------------------ the tick
     def _tasks(self, wrestler: int) -> list[Task]:
@@ -279,12 +267,5 @@ class Duel:
                 self.wrestlers[wrestler].failures += 1
             reports.append(report)
         self.tick_count += 1
-        progress, events = self.progress(), []
-        if progress is not None:
-            self.peak_progress = max(self.peak_progress, progress)
-            if attack_escaped(self.peak_progress, progress):
-                events.append("escaped")
-                self.move = None
-                self.set_ik_mode(False)
         return TickReport(self.tick_count, self.attacker, (reports[0], reports[1]), time.perf_counter() - started,
-                          progress, tuple(events))
+                          self.progress())

@@ -108,7 +108,7 @@ class ScenarioResult:
     failures: int
     tick_seconds: np.ndarray
     records: list[dict] = field(default_factory=list)
-    events: list[tuple[int, str]] = field(default_factory=list)  # (tick, event), e.g. "escaped"
+    events: list[tuple[int, str]] = field(default_factory=list)  # (tick, event): ``ends``'s verdicts
 
     def summary(self) -> dict:
         ms = self.tick_seconds * 1e3
@@ -142,10 +142,14 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
-                 on_progress: Callable[[int, int], None] | None = None) -> ScenarioResult:
+                 on_progress: Callable[[int, int], None] | None = None,
+                 ends: Callable[[float, float], str | None] | None = None) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
-    ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs)."""
+    ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs). ``ends(progress,
+    seconds)`` is the caller's rule for the attack (the Duel has none): called after every tick with the
+    attack's progress (0..1) and the simulated time, a name it returns is recorded as an event and ends
+    the attack (the attacker stops tracking); None, or no ``ends``: the attack goes on."""
     q_att, q_def = start_configurations(skeleton, move)
     duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver)
     duel.set_roles(0, move)
@@ -173,7 +177,11 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
         t0 = time.perf_counter()
         report = duel.tick()
         tick_seconds[k] = time.perf_counter() - t0
-        events.extend((k + 1, e) for e in report.events)
+        if ends is not None and report.progress is not None:
+            verdict = ends(report.progress, (k + 1) * dt)
+            if verdict is not None:
+                events.append((k + 1, verdict))
+                duel.set_roles(0, None)
         if on_progress is not None and (k + 1) % 30 == 0:
             on_progress(k + 1, ticks)
 

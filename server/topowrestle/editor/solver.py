@@ -51,7 +51,7 @@ class EditorSolver:
         """Track ``move``'s tangles; a new placement (or the first draft) restarts from its start pose."""
         if self.duel is None or self.move is None or move.start != self.move.start:
             self.duel = Duel(self.skeleton, *start_configurations(self.skeleton, move), dt=DT, solver=self.solver)
-        if move != self.move or self.duel.move is None:
+        if move != self.move:
             self.duel.set_roles(0, move)
             self.ticks = 0
         self.move, self.seq = move, seq
@@ -80,8 +80,6 @@ class EditorSolver:
     def _tick(self) -> None:
         self.duel.tick()
         self.ticks += 1
-        if self.duel.move is None:  # the Duel ended the "attack" (writhe fell back): keep tracking the draft
-            self.duel.set_roles(0, self.move)
 
     def frame(self) -> dict:
         """The ``editor_frame`` message: both poses, every tangle's coordinates vs its target, and the

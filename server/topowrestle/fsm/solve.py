@@ -64,6 +64,12 @@ def solve_designed(skeleton: Skeleton, move: Move, ticks: int = DESIGNED_TICKS) 
     return Posture.of(duel)
 
 
+#: An untangling (not ``release_all``) lets go of the move once its progress — having been at least
+#: ``LET_GO_PEAK`` — falls below ``LET_GO_PROGRESS``: the builder's own fixed choice, independent of the
+#: match's escape settings (the built FSM must not depend on how a server is configured).
+LET_GO_PEAK = 0.3
+LET_GO_PROGRESS = 0.12
+
 #: A chain pair the move does not design but whose writhe is above this in a posture counts as tangled
 #: by the way (e.g. the attacker's arms crossing the defender's arms in front of it): ``release_all``.
 INCIDENTAL_WRITHE = 0.05
@@ -106,8 +112,9 @@ def untangle(skeleton: Skeleton, move: Move, start: Posture, keep: tuple[Tangle,
     ``release_all`` (ours; the step into the untangled state, ``keep`` empty): a designed posture often
     tangles other chain pairs by the way — arms wrapped round the defender's arms — and releasing the
     move's own tangle alone leaves them wrapped, far (in route writhes) from the untangled start. Then
-    every incidental pair is lowered to 0 together with ``remove`` and all are held there to the end,
-    also after the Duel's escape rule has ended the "attack" (which would let the limbs drift back).
+    every incidental pair is lowered to 0 together with ``remove`` and all are held there to the end.
+    Without it the untangling lets go once the move is undone (``LET_GO_PEAK`` / ``LET_GO_PROGRESS``):
+    the attacker's QP stops tracking and the released limb settles where it is.
 
     ``S`` is the route incidence matrix. Returns the final posture, the tangle list after every tick
     (ticks, n_routes²) and the posture after every tick (for transit states).
@@ -121,16 +128,18 @@ def untangle(skeleton: Skeleton, move: Move, start: Posture, keep: tuple[Tangle,
     held = dict(duel.wrestlers[0].ik_writhes)  # kept tangles: their writhe now; the released ones ramp to 0
     step = WRITHE_RATE * DT
     lists, postures = np.empty((ticks, S.shape[0] ** 2)), []
+    peak = 0.0
     for k in range(ticks):
         for tangle in released:
             w = held[tangle]
             held[tangle] = w - float(np.clip(w, -step, step))
-        if duel.move is None and release_all:  # the escape rule ended the attack: keep holding at 0
-            duel.set_roles(0, move)
-            duel.track(tracked)
-        if duel.move is not None:  # the Duel ends the attack ("escaped") once the last tangle is gone
+        if duel.move is not None:
             duel.set_ik_mode(True, held)
-        duel.tick()
+        progress = duel.tick().progress
+        if duel.move is not None and progress is not None and not release_all:
+            peak = max(peak, progress)
+            if peak >= LET_GO_PEAK and progress < LET_GO_PROGRESS:  # undone: stop tracking, let the limb settle
+                duel.set_roles(0, None)
         posture = Posture.of(duel)
         lists[k] = tangle_list(posture.T, S)
         postures.append(posture)

@@ -5,9 +5,11 @@ in and takes ``Outgoing`` messages out. ``MatchLogic`` can be driven headless (t
 """
 
 from topowrestle.match.errors import CloseCode, ErrorCode, GameError, IntentError, JoinError, ProtocolError
-from topowrestle.match.game import PROTOCOL_VERSION, MatchLogic, MatchState, Phase
+from topowrestle.match.game import MatchLogic
 from topowrestle.match.manager import MatchManager, build_logic
 from topowrestle.match.settings import Settings, SettingsError
+from topowrestle.match.state import MatchResult, MatchState, Phase
+from topowrestle.match.views import PROTOCOL_VERSION
 
 __all__ = [
     "PROTOCOL_VERSION",
@@ -18,6 +20,7 @@ __all__ = [
     "JoinError",
     "MatchLogic",
     "MatchManager",
+    "MatchResult",
     "MatchState",
     "Phase",
     "ProtocolError",

@@ -12,9 +12,10 @@ from collections.abc import Callable
 import numpy as np
 
 from topowrestle.control.duel import Duel
-from topowrestle.match.game import JoinResult, MatchLogic, MatchState, TickOutput
+from topowrestle.match.game import JoinResult, MatchLogic
 from topowrestle.match.intents import Intent, Ready
 from topowrestle.match.messages import Outgoing
+from topowrestle.match.state import MatchState, TickOutput
 
 
 class HeadlessMatch:
@@ -46,7 +47,7 @@ class HeadlessMatch:
     # ------------------------------------------------------------------ time
     def tick(self, *intents: tuple[int, Intent]) -> TickOutput:
         """One tick with these (seat, intent) pairs, then the clock moves on by ``dt``."""
-        _, output = self.logic.tick(self.state, list(intents), self.now)
+        output = self.logic.tick(self.state, list(intents), self.now)
         self.now += self.logic.settings.dt
         self.sent.extend(output.messages)
         return output

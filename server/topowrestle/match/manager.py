@@ -22,10 +22,11 @@ from pathlib import Path
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import MOVES_DIR, load_moves
 from topowrestle.match.errors import ErrorCode, GameError
-from topowrestle.match.game import MatchLogic, token_hash
+from topowrestle.match.game import MatchLogic
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.offers import FsmUnavailableError, Offers
 from topowrestle.match.runner import MatchRunner
+from topowrestle.match.seats import token_hash
 from topowrestle.match.settings import Settings
 
 log = logging.getLogger("topowrestle.match")

@@ -2,11 +2,13 @@
 
 * **Lock**: the attack's progress reaches ``lock_progress`` (the hold's designed state) and stays above
   ``lock_release_progress`` for ``lock_hold_s`` seconds → the attacker scores the round.
-* **Escape**: an attack under way (its peak progress reached ``engaged_progress``) falls back to
-  ``escape_progress`` or below — the bodies are untangled again — or the Duel reports "escaped"; an
-  attack whose progress has not risen (by ``STALL_EPSILON``) for ``attack_stall_s`` while short of the
-  designed state is escaped too (the defender holds it off: a stalemate would otherwise last to the
-  end of the round). An escape ends the attack; the round goes on.
+* **Escape**: an attack under way (its peak progress reached ``engaged_progress``) falls back below
+  ``escape_progress`` — the bodies are untangled again; an attack whose progress has not risen (by
+  ``stall_progress_step``) for ``attack_stall_s`` while short of the designed state is escaped too (the
+  defender holds it off: a stalemate would otherwise last to the end of the round). An escape ends
+  the attack; the round goes on.
+  These rules are the only judge: the ``Duel`` measures progress and never ends an attack itself, so
+  every threshold here is a ``Settings`` value (``--set escape_progress=0.05`` moves the escape point).
 * **Round**: ends with a lock (one point to the attacker) or when ``round_s`` runs out (no point).
 * **Match**: the first to ``points_to_win`` wins; after ``max_rounds`` the higher score wins, equal
   scores draw; a seat not resumed within ``seat_hold_s`` (or left) forfeits.
@@ -14,10 +16,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
-from topowrestle.control.duel import attack_escaped
 from topowrestle.match.settings import Settings
 
 
@@ -25,10 +27,6 @@ class Verdict(StrEnum):
     LOCK = "lock"
     ESCAPE_UNTANGLED = "untangled"
     ESCAPE_STALLED = "stalled"
-
-
-#: A rise of the peak progress smaller than this does not count as the attack moving on (0..1).
-STALL_EPSILON = 0.02
 
 
 @dataclass
@@ -39,7 +37,7 @@ class AttackClock:
     peak: float = 0.0
     progress: float = 0.0
     lock_since: float | None = None
-    rose_at: float | None = None  # when the peak last rose by STALL_EPSILON (None: not yet)
+    rose_at: float | None = None  # when the peak last rose by stall_progress_step (None: not yet)
 
     def __post_init__(self) -> None:
         if self.rose_at is None:
@@ -49,14 +47,14 @@ class AttackClock:
         """Seconds the designed state has been held (0 when not in it)."""
         return 0.0 if self.lock_since is None else now - self.lock_since
 
-    def judge(self, progress: float, now: float, settings: Settings, duel_escaped: bool = False) -> Verdict | None:
+    def judge(self, progress: float, now: float, settings: Settings) -> Verdict | None:
         """Record this tick's ``progress`` (0..1) at match time ``now`` and say whether the attack ended."""
         self.progress = progress
-        if progress >= self.peak + STALL_EPSILON:
+        if progress >= self.peak + settings.stall_progress_step:
             self.peak, self.rose_at = progress, now
         else:
             self.peak = max(self.peak, progress)
-        if duel_escaped or attack_escaped(self.peak, progress, settings.engaged_progress, settings.escape_progress):
+        if self.peak >= settings.engaged_progress and progress < settings.escape_progress:
             return Verdict.ESCAPE_UNTANGLED
         if self.lock_since is None and progress < settings.lock_progress and \
                 now - self.rose_at >= settings.attack_stall_s:
@@ -69,6 +67,19 @@ class AttackClock:
         if self.lock_since is not None and now - self.lock_since >= settings.lock_hold_s:
             return Verdict.LOCK
         return None
+
+
+def escape_rule(settings: Settings) -> Callable[[float, float], str | None]:
+    """The escape rules above over one attack's progress series, for a caller without a match (the
+    ``topowrestle sim`` scenarios): ``rule(progress, seconds)`` is ``"escaped"`` on the tick an escape
+    verdict falls (untangled or stalled), else None. A lock does not end a scenario."""
+    clock = AttackClock(0.0)
+
+    def rule(progress: float, now: float) -> str | None:
+        verdict = clock.judge(progress, now, settings)
+        return "escaped" if verdict in (Verdict.ESCAPE_UNTANGLED, Verdict.ESCAPE_STALLED) else None
+
+    return rule
 
 
 class MatchEnd(StrEnum):

@@ -29,11 +29,12 @@ from concurrent.futures import Executor
 from typing import Protocol
 
 from topowrestle.match.errors import ErrorCode
-from topowrestle.match.game import JoinResult, MatchLogic, MatchState, TickOutput
+from topowrestle.match.game import JoinResult, MatchLogic
 from topowrestle.match.inbox import Inbox
 from topowrestle.match.intents import Intent
 from topowrestle.match.messages import Outgoing
 from topowrestle.match.metrics import Metrics
+from topowrestle.match.state import MatchState, TickOutput
 from topowrestle.match.stats import LoopStats
 
 log = logging.getLogger("topowrestle.match")
@@ -223,7 +224,7 @@ class MatchRunner:
         # its turn, so a match stuck in a slow tick delays the others by that much, not by its whole tick.
         with taking_turns(self.gate, self.settings.tick_gate_wait_s):
             wall0, cpu0 = time.perf_counter(), time.thread_time()
-            _, output = self.logic.tick(self.state, intents, now)
+            output = self.logic.tick(self.state, intents, now)
             return output, time.perf_counter() - wall0, time.thread_time() - cpu0
 
     def _tick_failed(self) -> None:

@@ -14,7 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from topowrestle import REPO_ROOT
-from topowrestle.control.duel import ENGAGED_PROGRESS, ESCAPE_PROGRESS
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS
 
 
@@ -114,11 +113,13 @@ class Settings:
     lock_release_progress: float = _setting(0.85, "progress below which a hold being timed is released "
                                                   "(hysteresis below lock_progress)", 0.0, 1.0)
     lock_hold_s: float = _setting(3.0, "how long the designed state must be held to score a lock", 0.0, 3600.0)
-    engaged_progress: float = _setting(ENGAGED_PROGRESS, "progress from which an attack counts as under way", 0.0, 1.0)
-    escape_progress: float = _setting(ESCAPE_PROGRESS, "an attack under way that falls back below this is escaped",
+    engaged_progress: float = _setting(0.3, "progress from which an attack counts as under way", 0.0, 1.0)
+    escape_progress: float = _setting(0.12, "an attack under way that falls back below this is escaped",
                                       0.0, 1.0)
     attack_stall_s: float = _setting(5.0, "an attack whose progress has not risen for this long (short of the "
                                           "designed state) is escaped: the defender holds it off", 0.5, 600.0)
+    stall_progress_step: float = _setting(0.02, "a rise of the attack's peak progress smaller than this does not "
+                                                "restart the attack_stall_s clock", 0.0, 1.0)
     escape_cooldown_s: float = _setting(1.0, "after an escape no new attack may start for this long", 0.0, 60.0)
 
     # ---------------------------------------------------------------- posture editor and move library

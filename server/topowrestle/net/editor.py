@@ -34,10 +34,10 @@ from topowrestle.editor.solver import SETTLE_TICKS, EditorSolver
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.solve import DT
 from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, ProtocolError
-from topowrestle.match.game import PROTOCOL_VERSION
 from topowrestle.match.messages import error_payload
 from topowrestle.match.runner import taking_turns
 from topowrestle.match.settings import Settings
+from topowrestle.match.views import PROTOCOL_VERSION
 from topowrestle.net.limits import TokenBucket
 from topowrestle.net.outbox import Outbox
 from topowrestle.net.protocol import FieldSpec, MessageSpec, Ping, Protocol, encode, ping_spec

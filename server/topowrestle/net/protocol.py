@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import msgpack
 
 from topowrestle.match.errors import ErrorCode, ProtocolError
-from topowrestle.match.game import PROTOCOL_VERSION
 from topowrestle.match.intents import DragEnd, DragMove, DragStart, IkMode, Pick, Ready, Rematch, Walk
 from topowrestle.match.settings import Settings
+from topowrestle.match.views import PROTOCOL_VERSION
 
 MATCH_ID_PATTERN = re.compile(r"^[A-Za-z0-9_-]{1,32}$")
 TOKEN_PATTERN = re.compile(r"^[A-Za-z0-9_-]{16,64}$")

@@ -23,11 +23,11 @@ from typing import TYPE_CHECKING, Protocol
 from starlette.websockets import WebSocket
 
 from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, GameError, JoinError, ProtocolError
-from topowrestle.match.game import PROTOCOL_VERSION
 from topowrestle.match.messages import Outgoing, error_payload
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.runner import MatchRunner
 from topowrestle.match.settings import Settings
+from topowrestle.match.views import PROTOCOL_VERSION
 from topowrestle.net.limits import TokenBucket
 from topowrestle.net.outbox import CloseRequest, Outbox
 from topowrestle.net.protocol import Join, Leave, MessageSpec, Ping, Resume, encode
