@@ -24,7 +24,7 @@ import hashlib
 import json
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from topowrestle import SHARED_DIR
 from topowrestle.body import DEFAULT_SKELETON_PATH, Skeleton
@@ -34,8 +34,14 @@ from topowrestle.fsm.plan import THRESHOLD
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.routes import skeleton_routes
 
-if TYPE_CHECKING:
-    from topowrestle.fsm.build import Graph
+
+class BuiltGraph(Protocol):
+    """What ``document`` reads of the builder's graph (``fsm.build.Graph``; named structurally so that
+    this module, which the builder imports, does not import it back)."""
+
+    nodes: dict
+    edges: dict
+
 
 FSM_FORMAT = "topowrestle-fsm"
 FSM_VERSION = 1
@@ -100,7 +106,7 @@ def _round(values) -> list[float]:
     return [round(float(v), DIGITS) + 0.0 for v in values]  # + 0.0 turns −0.0 into 0.0
 
 
-def document(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], graph: Graph, sources: dict) -> dict:
+def document(skeleton: Skeleton, moves: dict[str, Move], counters: set[str], graph: BuiltGraph, sources: dict) -> dict:
     """The file's JSON object from a built graph."""
     nodes = []
     for node in graph.nodes.values():

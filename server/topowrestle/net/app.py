@@ -32,10 +32,11 @@ from topowrestle.bots.brains import BOT_KINDS
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.settings import Settings
+from topowrestle.net.base import serve_capped
 from topowrestle.net.editor_routes import add_editor_routes
 from topowrestle.net.protocol import MATCH_ID_PATTERN
 from topowrestle.net.server import GameServer
-from topowrestle.net.session import ClientSession, serve_capped
+from topowrestle.net.session import ClientSession
 
 CLIENT_DIST = REPO_ROOT / "client_web" / "dist"
 CLIENT_PLACEHOLDER = REPO_ROOT / "client_web" / "placeholder.html"
@@ -89,7 +90,7 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     @app.get("/healthz")
     def healthz() -> dict:
         return {"status": "ok", "version": __version__, "matches": len(game.manager.matches),
-                "connections": game.connections, "fsm": game.logic.offers is not None}
+                "connections": game.connections.open, "fsm": game.logic.offers is not None}
 
     @app.get("/metrics", response_class=PlainTextResponse)
     def metrics() -> PlainTextResponse:
@@ -142,8 +143,9 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
 
     @app.websocket(WS_PATH)
     async def websocket(ws: WebSocket) -> None:
-        await serve_capped(ws, game, "connections", game.settings.max_connections, "too many connections",
-                           ClientSession)
+        await serve_capped(ws, game.connections, game.metrics, "too many connections",
+                           lambda: ClientSession(ws, game.settings, game.metrics, lambda: game.protocol,
+                                                 game.manager).run())
 
     add_editor_routes(app, game)
 

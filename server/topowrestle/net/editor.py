@@ -17,35 +17,29 @@ counted against the violation budget (spent: close 1008); nothing received for `
 from __future__ import annotations
 
 import asyncio
-import contextlib
-import functools
 import logging
 import math
-import time
+from collections.abc import Callable, Coroutine
+from concurrent.futures import Executor
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any
 
 from starlette.websockets import WebSocket
 
 from topowrestle import __version__
+from topowrestle.body import Skeleton
 from topowrestle.control.moves import RELATIONS, Move
 from topowrestle.editor.library import SIGMA, parse_draft
 from topowrestle.editor.solver import SETTLE_TICKS, EditorSolver
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.solve import DT
-from topowrestle.match.errors import CLOSE_FOR, CloseCode, ErrorCode, ProtocolError
-from topowrestle.match.messages import error_payload
-from topowrestle.match.runner import taking_turns
+from topowrestle.match.errors import ErrorCode
+from topowrestle.match.metrics import Metrics
 from topowrestle.match.settings import Settings
 from topowrestle.match.views import PROTOCOL_VERSION
-from topowrestle.net.limits import TokenBucket
-from topowrestle.net.outbox import Outbox
-from topowrestle.net.protocol import FieldSpec, MessageSpec, Ping, Protocol, encode, ping_spec
-from topowrestle.net.session import write_outbox
-
-if TYPE_CHECKING:
-    from topowrestle.body import Skeleton
-    from topowrestle.net.server import GameServer
+from topowrestle.net.base import SocketSession
+from topowrestle.net.protocol import FieldSpec, MessageSpec, Protocol, encode, ping_spec
 
 log = logging.getLogger("topowrestle.net")
 
@@ -96,77 +90,46 @@ def editor_info(settings: Settings, skeleton: Skeleton) -> dict:
     }
 
 
-class EditorSession:
+@dataclass(frozen=True)
+class EditorServices:
+    """What an editor session needs of its server: the skeleton, the editor's decoder, the thread pool
+    its solves run in, and ``turn`` — a context manager entered around each solver tick (the server's
+    tick gate, so editor ticks take turns with match ticks instead of fighting them for the GIL)."""
+
+    skeleton: Skeleton
+    protocol: Protocol
+    executor: Executor
+    turn: Callable[[], AbstractContextManager[object]]
+
+
+class EditorSession(SocketSession):
     """One ``/ws/editor`` connection and its private solver."""
 
-    def __init__(self, websocket: WebSocket, server: GameServer) -> None:
-        self.ws = websocket
-        self.server = server
-        self.settings = settings = server.settings
-        self.metrics = server.metrics
-        self.skeleton = server.logic.skeleton
-        self.protocol: Protocol = server.editor_protocol
-        self.outbox = Outbox(settings.outgoing_queue_len)
-        self.rate = TokenBucket(settings.editor_rate_per_s, settings.editor_rate_per_s)
-        self.violations = TokenBucket(settings.violation_refill_per_s, settings.violation_burst)
+    def __init__(self, websocket: WebSocket, settings: Settings, metrics: Metrics, services: EditorServices) -> None:
+        super().__init__(websocket, settings, metrics, settings.editor_rate_per_s, settings.editor_rate_per_s)
+        self.services = services
+        self.skeleton = services.skeleton
         self.solver = EditorSolver(self.skeleton, settings.solver)
         self.pending: Draft | None = None
         self.reset_asked = False
         self._wake = asyncio.Event()
-        self._abort = asyncio.Event()
 
-    async def run(self) -> None:
-        await self.ws.accept()
-        self._reply({"type": "editor_welcome", **editor_info(self.settings, self.skeleton)})
-        tasks = [asyncio.create_task(coro, name=f"editor-{kind}") for kind, coro in (
-            ("read", self._read()), ("write", write_outbox(self.ws, self.outbox, self.settings, self.metrics,
-                                                           self._drop)),
-            ("solve", self._solve_forever()), ("abort", self._abort.wait()))]
-        try:
-            await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            for task in tasks:
-                task.cancel()
-            for task in tasks:
-                with contextlib.suppress(asyncio.CancelledError, Exception):
-                    await task
+    # ------------------------------------------------------------------ SocketSession
+    @property
+    def protocol(self) -> Protocol:
+        return self.services.protocol
 
-    def _drop(self, reason: str) -> None:
-        self.metrics.clients_dropped.inc(reason)
-        self._abort.set()
+    async def opened(self) -> None:
+        self.reply({"type": "editor_welcome", **editor_info(self.settings, self.skeleton)})
 
-    # ------------------------------------------------------------------ inbound
-    async def _read(self) -> None:
-        while True:
-            try:
-                message = await asyncio.wait_for(self.ws.receive(), self.settings.editor_idle_s)
-            except TimeoutError:
-                self._close(ErrorCode.IDLE, f"nothing received for {self.settings.editor_idle_s:g} s")
-                continue
-            if message["type"] == "websocket.disconnect":
-                return
-            if not self.outbox.closing:
-                self._handle(message.get("bytes"))
+    def extra_tasks(self) -> dict[str, Coroutine[Any, Any, None]]:
+        return {"solve": self._solve_forever()}
 
-    def _handle(self, data: bytes | None) -> None:
-        try:
-            if data is None:
-                raise ProtocolError(ErrorCode.NOT_BINARY, "frames must be binary msgpack")
-            if not self.rate.take():
-                raise ProtocolError(ErrorCode.RATE_LIMITED, f"at most {self.settings.editor_rate_per_s:g} "
-                                                            "messages/s; this one was dropped")
-            _, msg = self.protocol.decode(data)
-        except ProtocolError as violation:
-            self.metrics.invalid_messages.inc(violation.code.value)
-            self._reply(error_payload(violation.code.value, violation.message))
-            if not self.violations.take():
-                self.metrics.clients_dropped.inc("abuse")
-                self._close(ErrorCode.ABUSE, "too many invalid messages")
-            return
-        self.metrics.messages_in.inc()
-        if isinstance(msg, Ping):
-            self._reply({"type": "pong", "id": msg.id, "time": time.monotonic()})
-            return
+    def receive_timeout(self) -> tuple[float, Callable[[], None]]:
+        seconds = self.settings.editor_idle_s
+        return seconds, lambda: self.close(ErrorCode.IDLE, f"nothing received for {seconds:g} s")
+
+    async def handle(self, spec: MessageSpec, msg: object) -> None:
         if isinstance(msg, Draft):
             self.pending = msg  # only the newest draft matters: the solver picks it up at its next frame
         elif isinstance(msg, Reset):
@@ -193,7 +156,7 @@ class EditorSession:
             if self.solver.move is None:
                 continue  # a reset before any draft: nothing to solve yet
             try:
-                frame = await loop.run_in_executor(self.server.editor_executor, self._step, ticks)
+                frame = await loop.run_in_executor(self.services.executor, self._step, ticks)
             except Exception:  # the session ends (its socket closes); the server and other sessions go on
                 log.exception("posture editor: solving the draft failed")
                 raise
@@ -203,15 +166,5 @@ class EditorSession:
 
     def _step(self, ticks: int) -> dict:
         """In an editor thread: advance the solve and build the frame (the solver is this session's own)."""
-        turn = functools.partial(taking_turns, self.server.manager.tick_gate, self.settings.tick_gate_wait_s)
-        self.solver.advance(ticks, turn)
+        self.solver.advance(ticks, self.services.turn)
         return self.solver.frame()
-
-    # ------------------------------------------------------------------ outbound
-    def _reply(self, payload: dict) -> None:
-        if not self.outbox.put_reliable(encode(payload), payload["type"]):
-            self._drop("too_slow")
-
-    def _close(self, code: ErrorCode, message: str) -> None:
-        self._reply(error_payload(code.value, message))
-        self.outbox.close(int(CLOSE_FOR.get(code, CloseCode.NORMAL)), code.value)

@@ -20,9 +20,9 @@ from fastapi import FastAPI, HTTPException, Request, WebSocket
 
 from topowrestle.editor.library import ERROR_STATUS, MAX_BODY_BYTES, LibraryError
 from topowrestle.editor.rebuild import RebuildError
+from topowrestle.net.base import serve_capped
 from topowrestle.net.editor import EDITOR_WS_PATH, EditorSession, editor_info
 from topowrestle.net.server import GameServer
-from topowrestle.net.session import serve_capped
 
 SAVE_FIELDS = frozenset({"move", "replace"})
 #: Every ``detail.code`` these routes answer with (documented in shared/protocol.md §10).
@@ -115,6 +115,6 @@ def add_editor_routes(app: FastAPI, game: GameServer) -> None:
 
     @app.websocket(EDITOR_WS_PATH)
     async def editor_socket(ws: WebSocket) -> None:
-        await serve_capped(ws, game, "editor_sessions", game.settings.max_editor_sessions,
-                           "too many editor sessions", EditorSession)
+        await serve_capped(ws, game.editor_sessions, game.metrics, "too many editor sessions",
+                           lambda: EditorSession(ws, game.settings, game.metrics, game.editor).run())
 

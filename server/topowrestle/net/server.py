@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import os
 from concurrent.futures import ThreadPoolExecutor
@@ -14,8 +15,10 @@ from topowrestle.editor import MoveLibrary, Rebuilder
 from topowrestle.match.game import MatchLogic
 from topowrestle.match.manager import MatchManager, build_logic, load_logic
 from topowrestle.match.metrics import Metrics
+from topowrestle.match.runner import taking_turns
 from topowrestle.match.settings import Settings
-from topowrestle.net.editor import editor_messages
+from topowrestle.net.base import Slots
+from topowrestle.net.editor import EditorServices, editor_messages
 from topowrestle.net.protocol import Protocol
 
 log = logging.getLogger("topowrestle.net")
@@ -29,16 +32,20 @@ class GameServer:
         self.metrics = Metrics()
         self.manager = MatchManager(self.settings, logic or build_logic(self.settings), self.metrics)
         self.protocol = Protocol(self.settings, self.logic.skeleton.n_segments, tuple(self.logic.moves))
-        self.connections = 0
+        self.connections = Slots(self.settings.max_connections)  # game websockets
         self.bots: set[asyncio.Task] = set()
         self.library = MoveLibrary(self.logic.skeleton, self.settings.user_moves_dir,
                                    max_user_moves=self.settings.max_user_moves)
         self.rebuilder = Rebuilder(self.settings, self.library, self.install_fsm)
-        self.editor_sessions = 0
-        self.editor_protocol = Protocol(self.settings, specs=editor_messages(self.logic.skeleton))
-        # Editor solves run here, off the event loop; one thread per session at most (each is sequential).
+        self.editor_sessions = Slots(self.settings.max_editor_sessions)
+        # Editor solves run in their own threads, off the event loop; one per session at most (each is
+        # sequential); each solver tick takes its turn at the matches' tick gate.
         self.editor_executor = ThreadPoolExecutor(max(1, self.settings.max_editor_sessions),
                                                   thread_name_prefix="editor")
+        self.editor = EditorServices(
+            self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton)),
+            self.editor_executor,
+            functools.partial(taking_turns, self.manager.tick_gate, self.settings.tick_gate_wait_s))
 
     async def start(self) -> None:
         await self.manager.start()
