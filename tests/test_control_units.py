@@ -286,3 +286,24 @@ def test_start_placements_are_relative_to_the_defender(relation, offset, turn):
     expected = np.array([1.0, 2.0]) + np.array([[c, -s], [s, c]]) @ np.array(offset)
     assert (x, y) == pytest.approx(tuple(expected))
     assert h == pytest.approx(heading + turn)
+
+
+def test_walk_limits_are_the_callers(skeleton):
+    duel = Duel(skeleton, skeleton.placed(-2.0, 0, 0), skeleton.neutral())
+    duel.set_walk(1, forward=5.0, left=-5.0, turn=9.0, max_speed=2.5, max_turn=3.0)
+    assert duel.wrestlers[1].walk == (2.5, -2.5, 3.0)
+
+
+def test_the_duel_measures_an_attack_undone_and_never_ends_it(skeleton):
+    from topowrestle.control.moves import load_moves
+    from topowrestle.control.simulate import start_configurations
+
+    move = load_moves(skeleton)["rear_choke"]
+    duel = Duel(skeleton, *start_configurations(skeleton, move))
+    duel.set_roles(0, move)
+    peak = max(duel.tick().progress for _ in range(120))
+    assert peak >= 0.3  # well under way
+    duel.set_ik_mode(True, {t: 0.0 for t in move.tangles})  # the attacker itself undoes the hold
+    undone = [duel.tick().progress for _ in range(180)]
+    assert min(undone) < 0.12  # below any escape threshold the match might use …
+    assert duel.move is move and duel.tracked_tangles == move.tangles  # … and the attack is still the caller's

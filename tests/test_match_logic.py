@@ -213,6 +213,27 @@ def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
     assert m.state.offered == ((), ())  # cooling down: no new attack right away
 
 
+@pytest.mark.parametrize("escape_progress", [0.12, 0.05])
+def test_the_escape_point_follows_the_escape_progress_setting(logic, escape_progress):
+    # The attack clock alone judges: nothing in the Duel ends the attack at a threshold of its own.
+    settings = Settings(**{**FAST.as_dict(), "escape_progress": escape_progress, "attack_stall_s": 60.0})
+    m = started(MatchLogic(settings, logic.skeleton, logic.moves, logic.offers))
+    launch(m, "front_headlock")
+    attack = m.state.attack
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0)
+    protocol = Protocol(settings, 20, tuple(logic.moves))
+    judged = []  # the progress the clock judged, tick by tick
+
+    def escaped(s) -> bool:
+        judged.append(attack.clock.progress)
+        return s.phase is not Phase.ATTACK
+
+    m.run(900, until=escaped, each=lambda s: bot_intents(m, {1: escaper}, protocol))
+    assert m.events("escape")[-1]["reason"] == "untangled" and m.state.escapes == [0, 1]
+    engaged = next(k for k, p in enumerate(judged) if p >= settings.engaged_progress)
+    assert judged[-1] < escape_progress <= min(judged[engaged:-1])
+
+
 def test_the_attacker_may_switch_move_mid_way(logic):
     m = started(logic)
     launch(m, "front_headlock")
