@@ -13,6 +13,9 @@ slow one runs alongside it: healthy matches do not fight over the GIL, and one s
 hold up the others. Lifecycle hooks (join, resume, drop, leave) take the match's
 lock, so they never run while its tick does — the state is only ever touched by one of them at a time.
 
+Time is the runner's ``Clock`` (``topowrestle.match.clock``): the monotonic clock in service, a virtual
+one in tests, so the schedule logic is tested without wall time.
+
 Delivery never blocks: messages go to ``Recipient.deliver``, which only queues (the network layer's
 per-client outbox).
 """
@@ -28,6 +31,7 @@ from collections.abc import Iterator
 from concurrent.futures import Executor
 from typing import Protocol
 
+from topowrestle.match.clock import Clock, MonotonicClock
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.game import JoinResult, MatchLogic
 from topowrestle.match.inbox import Inbox
@@ -67,13 +71,14 @@ class MatchRunner:
     """Runs one match: its state, its inbox of intents, its recipients and its loop task."""
 
     def __init__(self, match_id: str, logic: MatchLogic, metrics: Metrics, executor: Executor | None,
-                 gate: threading.Semaphore | None = None) -> None:
+                 gate: threading.Semaphore | None = None, clock: Clock | None = None) -> None:
+        self.clock: Clock = clock or MonotonicClock()
         self.logic = logic
         self.settings = logic.settings
         self.metrics = metrics
         self.executor = executor
         self.gate = gate  # shared by the matches whose ticks take turns (see _timed_tick)
-        self.state: MatchState = logic.create(match_id, time.monotonic())
+        self.state: MatchState = logic.create(match_id, self.clock.now())
         self.inbox = Inbox(self.settings.input_queue_len)
         self.players: list[Recipient | None] = [None, None]
         self.spectators: set[Recipient] = set()
@@ -94,7 +99,7 @@ class MatchRunner:
     async def join(self, recipient: Recipient, role: str, seat: int | None, name: str) -> JoinResult:
         """Seat ``recipient`` (or add it as a spectator); raises ``JoinError``."""
         async with self._lock:
-            result = self.logic.join(self.state, role, seat, name, time.monotonic())
+            result = self.logic.join(self.state, role, seat, name, self.clock.now())
             recipient.deliver(Outgoing(result.seat if result.seat is not None else "spectators", "reliable",
                                        result.welcome))
             if result.seat is None:
@@ -107,7 +112,7 @@ class MatchRunner:
     async def resume(self, recipient: Recipient, token: str) -> JoinResult:
         """Give the seat ``token`` holds to ``recipient``; an older connection of that seat is closed."""
         async with self._lock:
-            result = self.logic.reconnect(self.state, token, time.monotonic())
+            result = self.logic.reconnect(self.state, token, self.clock.now())
             previous = self.players[result.seat]
             if previous is not None and previous is not recipient:
                 previous.close(ErrorCode.REPLACED, "this seat was resumed from another connection")
@@ -123,7 +128,7 @@ class MatchRunner:
             if seat is None and recipient not in self.spectators:
                 return  # already replaced or left
             self._detach(recipient, seat)
-            self._deliver(self.logic.drop(self.state, seat, time.monotonic()))
+            self._deliver(self.logic.drop(self.state, seat, self.clock.now()))
 
     async def leave(self, recipient: Recipient) -> None:
         """``recipient`` leaves on purpose (a player's seat is released)."""
@@ -132,7 +137,7 @@ class MatchRunner:
             if seat is None and recipient not in self.spectators:
                 return
             self._detach(recipient, seat)
-            self._deliver(self.logic.leave(self.state, seat, time.monotonic()))
+            self._deliver(self.logic.leave(self.state, seat, self.clock.now()))
 
     def submit(self, recipient: Recipient, intent: Intent) -> bool:
         """Queue an intent of ``recipient``'s seat for the next tick. False: not a seated player of this
@@ -175,26 +180,25 @@ class MatchRunner:
 
     # ------------------------------------------------------------------ the loop
     async def _run(self) -> None:
-        loop = asyncio.get_running_loop()
         dt = self.settings.dt
-        deadline = loop.time()
+        deadline = self.clock.now()
         while not self.state.disposed:
             async with self._lock:
                 if self.state.disposed:
                     break
-                started = loop.time()
-                output = await self._tick_once(self.inbox.drain(), time.monotonic(), lag=started - deadline)
+                started = self.clock.now()
+                output = await self._tick_once(self.inbox.drain(), started, lag=started - deadline)
                 if output is not None:
                     self._deliver(output.messages)
             deadline += dt
-            now = loop.time()
+            now = self.clock.now()
             behind = now - deadline
             if behind > self.settings.max_catchup_ticks * dt:
                 skipped = int(behind / dt)
                 deadline += skipped * dt
                 self.stats.skipped += skipped
                 self.metrics.ticks_skipped.inc(amount=skipped)
-            await asyncio.sleep(max(0.0, deadline - now))  # sleep(0) when late: sockets still get served
+            await self.clock.sleep(max(0.0, deadline - now))  # sleep(0) when late: sockets still get served
 
     async def _tick_once(self, intents: list[tuple[int, Intent]], now: float, lag: float) -> TickOutput | None:
         try:
@@ -223,15 +227,15 @@ class MatchRunner:
         # GIL and both overrun (measured, benchmarks/server.py). A tick waits at most tick_gate_wait_s for
         # its turn, so a match stuck in a slow tick delays the others by that much, not by its whole tick.
         with taking_turns(self.gate, self.settings.tick_gate_wait_s):
-            wall0, cpu0 = time.perf_counter(), time.thread_time()
+            wall0, cpu0 = self.clock.now(), time.thread_time()
             output = self.logic.tick(self.state, intents, now)
-            return output, time.perf_counter() - wall0, time.thread_time() - cpu0
+            return output, self.clock.now() - wall0, time.thread_time() - cpu0
 
     def _tick_failed(self) -> None:
         self.stats.errors += 1
         self.metrics.tick_errors.inc()
         self._failures_in_row += 1
-        now = time.monotonic()
+        now = self.clock.now()
         if now - self._last_error_log >= ERROR_LOG_INTERVAL_S:
             self._last_error_log = now
             log.exception("match %s: tick %d failed (%d in a row); the loop carries on", self.id, self.state.tick,
@@ -261,4 +265,4 @@ class MatchRunner:
     async def status(self) -> dict:
         """The match summary plus its loop figures (for ``GET /api/matches/{id}``), read between ticks."""
         async with self._lock:
-            return {**self.logic.summary(self.state, time.monotonic()), "loop": self.stats.summary().as_dict()}
+            return {**self.logic.summary(self.state, self.clock.now()), "loop": self.stats.summary().as_dict()}
