@@ -1,6 +1,7 @@
 """The match loop in real time, in this process (no sockets; a seated player, so both bodies are
-stepped every tick): the achieved tick rate of a steady match, and of a healthy match beside a pathologically slow one (each of its ticks takes 50 ms, three
-intervals) — with ticks in threads and no gate, and with the tick gate.
+stepped every tick): the achieved tick rate of a steady match, and of a healthy match beside a
+pathologically slow one (each of its ticks takes 50 ms, three intervals) — with ticks in threads and
+no gate, and with the tick gate.
 
 These are the figures the functional tests leave out (``tests/test_match_runner.py`` checks the
 schedule exactly on a virtual clock, and only relations between real-thread matches).
