@@ -179,15 +179,40 @@ async def test_outbox_overflow_is_reported_and_close_flushes_reliable_first():
 
 
 # ---------------------------------------------------------------- the document
+def section(heading: str) -> str:
+    """The text of protocol.md under ``heading`` (a whole heading line) up to the next heading."""
+    start = DOC.index(f"\n{heading}\n") + len(heading) + 2
+    following = re.search(r"^#{2,3} ", DOC[start:], re.M)
+    return DOC[start:start + following.start()] if following else DOC[start:]
+
+
+def row(text: str, name: str) -> str:
+    """The second cell (the fields) of the table row of ``text`` whose first cell is ``name`` (in backticks)."""
+    rows = [line for line in text.splitlines() if line.startswith(f"| `{name}` |")]
+    assert len(rows) == 1, f"{name}: {len(rows)} table rows"
+    return re.split(r"(?<!\\)\|", rows[0])[2]  # cells split at | but not at an escaped \|
+
+
+def braces(text: str, after: str) -> set[str]:
+    """The names listed in the first ``{a, b: ..., c}`` after ``after`` in ``text``."""
+    listed = text[text.index(after):]
+    listed = listed[listed.index("{") + 1:listed.index("}")]
+    return {item.split(":")[0].strip() for item in listed.split(",")}
+
+
+CLIENT_MESSAGES = section("## 4. Client → server messages")
+ERRORS = section("## 7. Errors, limits and close codes")
+
+
 def test_protocol_md_documents_every_message_field_code_and_event():
     for spec in client_messages(S, 20, MOVES):
-        assert f"| `{spec.type}` |" in DOC, spec.type
+        documented = row(CLIENT_MESSAGES, spec.type)  # each field in its own message's row
         for name in spec.fields:
-            assert f"`{name}`" in DOC, f"{spec.type}.{name}"
+            assert f"`{name}`" in documented, f"{spec.type}.{name}"
     for code in ErrorCode:
-        assert f"| `{code.value}` |" in DOC, code
+        assert f"| `{code.value}` |" in ERRORS, code
     for close in CloseCode:
-        assert f"| {close.value} |" in DOC, close
+        assert f"| {close.value} |" in ERRORS, close
     for setting in ("max_message_bytes", "rate_per_s", "seat_hold_s", "outgoing_queue_len", "send_stall_s",
                     "violation_burst", "max_frame_bytes", "hello_timeout_s"):
         assert f"`{setting}`" in DOC
@@ -196,16 +221,28 @@ def test_protocol_md_documents_every_message_field_code_and_event():
 def test_protocol_md_documents_every_server_message_field():
     logic = build_logic(Settings(countdown_s=0.0))
     m = HeadlessMatch(logic)
-    welcomes = [m.join().welcome, m.join(role="spectator").welcome]
-    m.tick((0, Ready()))
+    welcomes = [m.join().welcome, m.join(role="spectator").welcome, m.join().welcome]
+    m.tick((0, Ready()), (1, Ready()))
     m.run(4)
-    event_kinds = set(re.findall(r"^\| `([a-z_]+)` \| .* \| .* \|$", DOC, re.M))
-    payloads = [*welcomes, *(o.payload for o in m.sent)]
+    m.leave(0)
+    payloads = [*welcomes, *(o.payload for o in m.sent), {"type": "pong", "id": 1, "time": 0.0},
+                {"type": "error", "code": "malformed", "message": "", "ref": None}]
+    events = section("### `event`")
     for payload in payloads:
-        for key in payload:
-            assert f"`{key}`" in DOC, f"{payload['type']}.{key}"
-        if payload["type"] == "event":
-            assert payload["kind"] in event_kinds
-    for key in welcomes[0]["state"]:
-        assert f"`{key}`" in DOC or key in DOC.split("`status` (also `welcome.state`)")[1][:400], key
-    assert {"snapshot", "event", "welcome"} <= {p["type"] for p in payloads}
+        kind = payload["type"]
+        if kind == "event":  # the kind's own fields in its row; type, kind and tick in the section's text
+            documented = row(events, payload["kind"])
+            for key in payload.keys() - {"type", "kind", "tick"}:
+                assert f"`{key}`" in documented, f"event {payload['kind']}.{key}"
+            assert all(f"`{key}`" in events for key in ("kind", "tick"))
+            continue
+        documented = section(f"### `{kind}`")  # a table of fields, or the form {type: "...", a, b}
+        listed = braces(documented, "{type") if "{type" in documented else set()
+        for key in payload.keys() - {"type"}:
+            assert f"| `{key}` |" in documented or key in listed, f"{kind}.{key}"
+    status = section("## 1. HTTP API")
+    assert set(welcomes[0]["state"]) <= braces(status, "`status` (also `welcome.state`)")
+    assert set(welcomes[0]["state"]["players"][0]) <= braces(status, "player = ")
+    sent = {p["type"] for p in payloads} | {p["kind"] for p in payloads if p["type"] == "event"}
+    assert {"snapshot", "event", "welcome", "error", "pong", "player_joined", "ready", "match_started", "countdown",
+            "round_started", "player_left", "match_over"} <= sent
