@@ -10,11 +10,12 @@ PY_STAMP := $(VENV)/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: help setup run test lint bench clean client system-packages test-js
+.PHONY: help setup run test test-quick lint bench clean client system-packages test-js
 
 help:
 	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
 	@echo "make test   set up, then ruff and every test"
+	@echo "make test-quick  the in-process tests that take seconds (pytest -m, see README)"
 	@echo "make bench  set up, then print the benchmark figures"
 	@echo "make client build the web client (npm ci once, then Vite) into client_web/dist"
 	@echo "make clean  remove the virtualenv and build outputs"
@@ -68,6 +69,11 @@ lint: setup
 
 test: lint test-js system-packages
 	@$(BIN)/python -m pytest
+
+# In-process tests only, none of the slow ones: a minute or so (markers in pyproject.toml).
+QUICK := unit and not process and not browser and not slow
+test-quick: setup
+	@$(BIN)/python -m pytest -m "$(QUICK)"
 
 bench: setup
 	@OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/topowrestle bench $(BENCH_ARGS)

@@ -11,6 +11,8 @@ import pytest
 
 from topowrestle.cli import build_parser
 
+pytestmark = pytest.mark.process
+
 
 def free_port() -> int:
     with socket.socket() as s:

@@ -9,6 +9,8 @@ import pytest
 
 from topowrestle.body import DEFAULT_SKELETON_PATH, Skeleton, SkeletonError, load_skeleton
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def skeleton() -> Skeleton:

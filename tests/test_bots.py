@@ -14,6 +14,8 @@ from topowrestle.match.cli import http_url, websocket_url
 from topowrestle.match.headless import HeadlessMatch
 from topowrestle.net.live import LiveServer
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.mark.parametrize("relation, expected", [
     ("behind", (-0.5, 0.0, 0.0)), ("front", (0.5, 0.0, math.pi)),
@@ -83,6 +85,8 @@ def test_bot_urls(url, ws, http):
     assert websocket_url(url) == ws and http_url(url) == http
 
 
+@pytest.mark.process
+@pytest.mark.slow
 def test_the_bot_command_plays_a_match_to_its_end():
     with LiveServer({"countdown_s": 0.5, "lock_hold_s": 1.0, "points_to_win": 1, "max_rounds": 1}) as server:
         match_id = server.create_match()["id"]

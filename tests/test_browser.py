@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from browser.harness import (
     HAND_R,
     Spectator,
@@ -26,6 +28,8 @@ from browser.harness import (
     sent,
     wait_until,
 )
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 
 def test_play_against_a_bot_from_the_lobby(fresh_server, open_page):  # noqa: F811

@@ -183,4 +183,4 @@ def test_a_saved_move_is_listed_edited_and_deleted_from_the_editor(open_page, tm
         assert not tab.errors, tab.errors
 
 
-pytestmark = pytest.mark.usefixtures("browser")
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.usefixtures("browser")]

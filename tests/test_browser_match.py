@@ -28,6 +28,8 @@ from browser.harness import (
     wait_until,
 )
 
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
+
 
 @pytest.fixture(scope="module")
 def two_players(browser, live_server):  # noqa: F811

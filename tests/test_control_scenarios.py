@@ -13,6 +13,8 @@ from topowrestle.control.simulate import kneel_script, run_scenario, tangle_labe
 from topowrestle.match.rules import escape_rule
 from topowrestle.match.settings import Settings
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 HZ = 60
 TEN_SECONDS = 10 * HZ
 
@@ -102,6 +104,7 @@ def test_dragging_defender_follows_the_pointer_under_the_sigma_bound(skeleton, m
     assert_physically_sound(result)
 
 
+@pytest.mark.process
 def test_sim_command_reports_json_and_records_every_tick(tmp_path):
     record = tmp_path / "rec.json"
     out = subprocess.run([sys.executable, "-m", "topowrestle", "sim", "--move", "rear_choke", "--defender", "idle",
@@ -117,6 +120,7 @@ def test_sim_command_reports_json_and_records_every_tick(tmp_path):
     assert all(len(t["q"]) == 2 and len(t["q"][0]) == 42 for t in doc["ticks"])
 
 
+@pytest.mark.process
 @pytest.mark.parametrize("args, message", [
     (["--move", "no_such_move"], "unknown move"),
     (["--move", "rear_choke", "--defender", "drag-script"], "--defender takes"),

@@ -32,6 +32,8 @@ from topowrestle.control.limits import CapsuleClearance, Floor, JointLimits
 from topowrestle.control.tasks import DragTask, PostureTask
 from topowrestle.topology import writhe_matrix
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def skeleton():

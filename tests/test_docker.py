@@ -31,6 +31,8 @@ from packaging.requirements import Requirement
 
 from topowrestle.cli import build_parser
 
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
 ROOT = Path(__file__).resolve().parents[1]
 DOCKERFILE = ROOT / "docker" / "Dockerfile"
 COMPOSE = ROOT / "docker" / "compose.yaml"

@@ -20,6 +20,8 @@ from topowrestle.control.moves import MOVES_DIR, load_moves
 from topowrestle.editor.library import ERROR_STATUS
 from topowrestle.net.live import LiveServer
 
+pytestmark = pytest.mark.process
+
 TANGLE = {"attacker": "right_arm", "defender": "neck_head", "writhe": 0.38, "center": [0.05, 0.05], "density": -0.4}
 
 

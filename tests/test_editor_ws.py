@@ -16,6 +16,8 @@ from websockets.exceptions import ConnectionClosed
 
 from topowrestle.net.live import LiveServer
 
+pytestmark = pytest.mark.process
+
 DRAFT = {"start": {"relation": "behind", "distance": 0.3},
          "tangles": [{"attacker": "right_arm", "defender": "neck_head", "writhe": 0.38, "center": [0.05, 0.05],
                       "density": -0.4}]}

@@ -20,6 +20,8 @@ from topowrestle.fsm.build import build_fsm
 from topowrestle.fsm.store import read_fsm
 from topowrestle.topology import writhe_matrix
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 HZ = 60
 
 

@@ -10,6 +10,8 @@ from topowrestle.control.moves import Placement
 from topowrestle.fsm import ENGAGE_DISTANCE, incidence_matrix, relation, route_writhes, skeleton_routes, tangle_list
 from topowrestle.topology import writhe_matrix
 
+pytestmark = pytest.mark.unit
+
 
 @pytest.fixture(scope="module")
 def skeleton():
@@ -93,6 +95,7 @@ def test_wrestlers_apart_or_turned_away_are_not_engaged(skeleton):
     assert relation(skeleton, skeleton.placed(x, y, h + math.pi), q_b) is None  # back to back
 
 
+@pytest.mark.process
 def test_fsm_show_draws_states_by_tangles_and_edges_by_move(tmp_path):
     import subprocess
     import sys
@@ -109,6 +112,7 @@ def test_fsm_show_draws_states_by_tangles_and_edges_by_move(tmp_path):
         assert out.read_bytes().lstrip().startswith(magic)
 
 
+@pytest.mark.process
 def test_fsm_check_accepts_the_committed_file():
     import subprocess
     import sys

@@ -20,6 +20,8 @@ from topowrestle.fsm.store import move_files, read_fsm, source_hashes, write_fsm
 from topowrestle.match import Settings, build_logic
 from topowrestle.match.manager import load_logic
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 ONE_ARM_CHOKE = {"name": "one_arm_choke", "display_name": "One-arm choke",
                  "start": {"relation": "behind", "distance": 0.3},
                  "tangles": [{"attacker": "right_arm", "defender": "neck_head", "writhe": 0.38,

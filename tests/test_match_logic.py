@@ -15,6 +15,8 @@ from topowrestle.match.intents import DragMove, DragStart, IkMode, Pick, Ready, 
 from topowrestle.match.rules import MatchEnd
 from topowrestle.net.protocol import Protocol
 
+pytestmark = pytest.mark.unit
+
 FAST = Settings(countdown_s=0.5, intermission_s=0.5, lock_hold_s=1.0, attack_stall_s=3.0)
 
 

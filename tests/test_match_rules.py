@@ -10,6 +10,8 @@ from topowrestle.match.metrics import Metrics
 from topowrestle.match.rules import AttackClock, MatchEnd, Verdict, match_result
 from topowrestle.match.settings import Settings, SettingsError
 
+pytestmark = pytest.mark.unit
+
 S = Settings()
 
 

@@ -154,7 +154,7 @@ async def test_a_slow_match_does_not_slow_another_when_ticks_run_in_threads(logi
     metrics = Metrics()
     with ThreadPoolExecutor(2) as pool:
         slow = MatchRunner("slow", clone(logic, SlowLogic), metrics, pool)
-        good = MatchRunner("good", logic, metrics, pool)
+        good = MatchRunner("good", logic, Metrics(), pool)  # its own figures: `metrics` counts the slow one's
         await run_for(1.5, slow, good)
     # Not held to the slow one's pace (each slow tick takes 3 intervals): the rates are `make bench` figures.
     assert good.stats.ticks > 1.5 * slow.stats.ticks

@@ -1,11 +1,14 @@
 """The app in-process (Starlette's test client): capacity limits answer as documented."""
 
 import msgpack
+import pytest
 from fastapi.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
 from topowrestle.match import Settings
 from topowrestle.net.app import create_app
+
+pytestmark = pytest.mark.unit
 
 
 def test_creating_more_matches_than_max_matches_answers_503():

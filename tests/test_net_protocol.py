@@ -19,6 +19,8 @@ from topowrestle.net.limits import TokenBucket
 from topowrestle.net.outbox import CloseRequest, Outbox
 from topowrestle.net.protocol import Join, Ping, Protocol, Resume, client_messages
 
+pytestmark = pytest.mark.unit
+
 S = Settings()
 MOVES = ("front_headlock", "rear_choke")
 PROTOCOL = Protocol(S, 20, MOVES)
@@ -137,6 +139,7 @@ def test_random_bytes_never_raise_anything_but_a_protocol_error(data):
         PROTOCOL.decode(data)
 
 
+@pytest.mark.slow
 @settings(max_examples=600, deadline=None)
 @given(TYPES, st.dictionaries(st.sampled_from(["drag", "segment", "fraction", "target", "forward", "left", "turn",
                                                "move", "on", "id", "protocol", "match", "token", "seat", "role",

@@ -13,6 +13,8 @@ from websockets.asyncio.client import connect
 from topowrestle.bots import GameClient, ServerRefused
 from topowrestle.net.live import LiveServer
 
+pytestmark = pytest.mark.process
+
 HOLD_S = 2.0
 SEND_STALL_S = 1.0
 LIMITS = {"seat_hold_s": HOLD_S, "send_stall_s": SEND_STALL_S, "empty_match_ttl_s": 10, "countdown_s": 0.5,

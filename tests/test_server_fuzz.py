@@ -23,6 +23,8 @@ from websockets.sync.client import ClientConnection, connect
 from topowrestle.bots import GameClient
 from topowrestle.net.live import LiveServer
 
+pytestmark = [pytest.mark.process, pytest.mark.slow]
+
 EXAMPLES = 2500
 
 VALID = [

@@ -13,6 +13,8 @@ from websockets.exceptions import ConnectionClosed
 from topowrestle.bots import BotReport, GameClient, ServerRefused, make_brain, play, run_bot
 from topowrestle.net.live import LiveServer
 
+pytestmark = pytest.mark.process
+
 RULES = {"countdown_s": 0.5, "intermission_s": 0.5, "lock_hold_s": 1.5, "points_to_win": 1, "max_rounds": 1,
          "round_s": 60, "attack_stall_s": 4, "hello_timeout_s": 2}
 MATCH_DEADLINE_S = 120  # generous: a match with these rules takes ~10 s here

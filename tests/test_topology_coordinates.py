@@ -15,6 +15,8 @@ from topowrestle.topology import (
     topology_coordinates,
 )
 
+pytestmark = pytest.mark.unit
+
 QUARTER = math.pi / 4
 
 # --------------------------------------------------------------------------------------------------

@@ -17,6 +17,8 @@ from topowrestle.topology import (
     writhe_matrix_and_gradient,
 )
 
+pytestmark = pytest.mark.unit
+
 # --------------------------------------------------------------------------------------------------
 # helpers
 # --------------------------------------------------------------------------------------------------
@@ -101,6 +103,7 @@ def numeric_gradient(p: np.ndarray, h: float = 1e-6) -> np.ndarray:
 # --------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_matches_direct_quadrature_of_eq1():
     pairs = separated_pairs(np.random.default_rng(101), 240)
     closed = gli(pairs[:, 0], pairs[:, 1], pairs[:, 2], pairs[:, 3])
