@@ -249,3 +249,17 @@ def test_protocol_md_documents_every_server_message_field():
     sent = {p["type"] for p in payloads} | {p["kind"] for p in payloads if p["type"] == "event"}
     assert {"snapshot", "event", "welcome", "error", "pong", "player_joined", "ready", "match_started", "countdown",
             "round_started", "player_left", "match_over"} <= sent
+
+
+def test_the_client_names_the_servers_close_codes_alike():
+    from topowrestle import REPO_ROOT
+
+    source = (REPO_ROOT / "client_web" / "src" / "close-codes.js").read_text()
+    body = source[source.index("Object.freeze({"):source.index("});")]
+    client = {name: int(value) for name, value in re.findall(r"^\s+([A-Z_]+): (\d+),", body, re.M)}
+    server = {code.name: code.value for code in CloseCode}
+    assert {name: value for name, value in client.items() if name in server} == \
+        {name: value for name, value in server.items() if name in client}
+    assert {c.name for c in CloseCode if c.value >= 4000} <= set(client)  # every code of the game's own range
+    own = set(client) - set(server)
+    assert own == {"ABNORMAL", "SILENT"} and not {client[n] for n in own} & set(server.values())

@@ -2,18 +2,19 @@
 // connection is retried with backoff (100 ms → 5 s) and the first message on the new socket resumes
 // the seat with its token, so a blip costs nothing but a short pause. Refusals that retrying cannot
 // fix (no such match, seat taken, bad token, closed for abuse) end it with the server's reason.
+// The reconnecting itself is ReconnectingSocket's (socket.js); this adds the seat, pings and silence.
 
-import { Backoff } from './backoff.js';
-import { decodeMessage, encodeMessage, messages, ProtocolError } from './protocol.js';
+import { CloseCode, FINAL_CLOSE_CODES } from './close-codes.js';
+import { messages } from './protocol.js';
+import { ReconnectingSocket } from './socket.js';
 
-/** Close codes after which reconnecting cannot help (shared/protocol.md, "Close codes"). */
-export const FINAL_CLOSE_CODES = new Set([1000, 1008, 1009, 4001, 4004, 4009, 4010, 4011, 4012]);
+export { FINAL_CLOSE_CODES };
 
 const PING_INTERVAL_MS = 2000;
 /** Snapshots come 30 times a second; this much silence means the link is dead even if TCP has not noticed. */
 const SILENCE_MS = 6000;
 
-export class Connection {
+export class Connection extends ReconnectingSocket {
   /**
    * @param {{
    *   url: string,                          the websocket URL
@@ -24,52 +25,35 @@ export class Connection {
    *   WebSocketImpl?, backoff?, now?: () => number,   injectable for tests
    * }} options
    */
-  constructor({ url, join, token = null, onMessage, onStatus, WebSocketImpl = globalThis.WebSocket,
-    backoff = new Backoff(), now = () => performance.now() }) {
-    Object.assign(this, { url, join, onMessage, onStatus, WebSocketImpl, backoff, now });
+  constructor({ join, token = null, ...options }) {
+    super({ ...options, finalCodes: FINAL_CLOSE_CODES });
+    this.join = join;
     this.token = token; // a player's seat token (from its welcome): every reconnect resumes with it
-    this.socket = null;
     this.welcomed = false;
-    this.stopped = false;
     this.lastError = null; // the server's last error message, to explain a close
     this.pingId = 0;
     this.pingsInFlight = new Map(); // id → send time (ms)
     this.rttMs = null;
     this.lastHeardMs = 0;
-    this.timers = new Set();
     this.pingTimer = null;
   }
 
-  /** Opens the first connection. */
-  start() {
-    this.stopped = false;
-    this.open();
+  open() {
+    this.welcomed = false;
+    super.open();
   }
 
-  open() {
-    this.onStatus({ state: 'connecting', attempt: this.backoff.attempt });
-    const socket = new this.WebSocketImpl(this.url);
-    socket.binaryType = 'arraybuffer';
-    this.socket = socket;
-    this.welcomed = false;
-    socket.onopen = () => {
-      this.lastHeardMs = this.now();
-      this.sendNow(this.token ? messages.resume(this.token) : this.join);
-    };
-    socket.onmessage = (event) => this.receive(event.data);
-    socket.onclose = (event) => this.closed(socket, event.code, event.reason);
-    socket.onerror = () => {}; // a close event always follows; that is where it is handled
+  opened() {
+    this.lastHeardMs = this.now();
+    this.sendNow(this.token ? messages.resume(this.token) : this.join);
   }
 
   receive(data) {
     this.lastHeardMs = this.now();
-    let message;
-    try {
-      message = decodeMessage(data);
-    } catch (error) {
-      if (error instanceof ProtocolError) return console.warn('topowrestle: ignoring a frame:', error.message);
-      throw error;
-    }
+    super.receive(data);
+  }
+
+  handle(message) {
     if (message.type === 'welcome') {
       this.welcomed = true;
       if (message.token) this.token = message.token;
@@ -87,38 +71,21 @@ export class Connection {
     } else if (message.type === 'error') {
       this.lastError = message;
     }
-    this.onMessage(message);
   }
 
-  closed(socket, code, reason) {
-    if (!socket || socket !== this.socket) return; // an old socket we already gave up on
+  disconnected() {
     this.stopPinging();
-    this.socket = null;
     this.welcomed = false;
-    if (this.stopped) return;
-    if (FINAL_CLOSE_CODES.has(code)) {
-      this.stopped = true;
-      this.onStatus({ state: 'closed', code, reason, error: this.lastError });
-      return;
-    }
-    const delayMs = this.backoff.next();
-    this.onStatus({ state: 'retrying', delayMs, attempt: this.backoff.attempt, code });
-    this.later(delayMs, () => {
-      if (!this.stopped) this.open();
-    });
+  }
+
+  closing(code, reason) {
+    return { state: 'closed', code, reason, error: this.lastError };
   }
 
   /** Sends a message if the seat is live; intents are never queued across a reconnect (they would be stale). */
   send(message) {
     if (!this.welcomed) return false;
     return this.sendNow(message);
-  }
-
-  sendNow(message) {
-    const socket = this.socket;
-    if (!socket || socket.readyState !== 1) return false;
-    socket.send(encodeMessage(message));
-    return true;
   }
 
   startPinging() {
@@ -128,8 +95,8 @@ export class Connection {
       if (now - this.lastHeardMs > SILENCE_MS) {
         // Half-open link: give it up ourselves so the reconnect starts now, not minutes later.
         const socket = this.socket;
-        this.closed(socket, 1006, 'silent');
-        socket?.close(4999, 'silent');
+        this.closed(socket, CloseCode.ABNORMAL, 'silent');
+        socket?.close(CloseCode.SILENT, 'silent');
         return;
       }
       this.pingId = (this.pingId + 1) % 2 ** 31;
@@ -146,28 +113,9 @@ export class Connection {
     this.pingsInFlight.clear();
   }
 
-  later(ms, fn) {
-    const id = setTimeout(() => {
-      this.timers.delete(id);
-      fn();
-    }, ms);
-    this.timers.add(id);
-  }
-
   /** Leaves on purpose: tells the server (a player's seat is released) and stops reconnecting. */
   leave() {
     if (this.welcomed) this.sendNow(messages.leave());
     this.stop();
-  }
-
-  /** Stops without a word to the server (the seat stays held for its resume window). */
-  stop() {
-    this.stopped = true;
-    this.stopPinging();
-    for (const id of this.timers) clearTimeout(id);
-    this.timers.clear();
-    const socket = this.socket;
-    this.socket = null;
-    socket?.close(1000, 'bye');
   }
 }

@@ -5,7 +5,7 @@
 // progress shown; once it succeeds the move is offered in new matches. Nothing here simulates.
 
 import { deleteMove, getEditorInfo, getSkeleton, rebuildJob, saveMove, startRebuild, userMoves } from './api.js';
-import { Backoff } from './backoff.js';
+import { CloseCode } from './close-codes.js';
 import { button, listItem } from './dom.js';
 import {
   addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, formatValue, nameFromDisplay, nameProblem, rebuildText,
@@ -13,7 +13,8 @@ import {
 } from './editor-model.js';
 import { drawHeatmap } from './heatmap.js';
 import { websocketUrl } from './links.js';
-import { decodeMessage, encodeMessage, float32s } from './protocol.js';
+import { float32s } from './protocol.js';
+import { ReconnectingSocket } from './socket.js';
 import { Stage } from './stage.js';
 import { WrestlerMesh } from './wrestler-mesh.js';
 
@@ -21,7 +22,6 @@ const $ = (id) => document.getElementById(id);
 /** Drafts go out at most this often while a slider is dragged (the server solves the newest one). */
 const SEND_INTERVAL_MS = 50;
 const POLL_MS = 500;
-const IDLE_CLOSE = 4014; // shared/protocol.md §10: nothing sent for editor_idle_s
 const RELATION_LABELS = { behind: 'behind the defender', front: 'in front, facing it', left: 'at its left side', right: 'at its right side' };
 const chainLabel = (name) => name.replace('_', ' ');
 
@@ -40,9 +40,8 @@ export class EditorView {
     this.sentSeq = -1;
     this.frame = null; // the newest editor_frame, decoded
     this.frames = 0;
-    this.socket = null;
+    this.socket = null; // the live-solve ReconnectingSocket, once the editor info is in
     this.stopped = false;
-    this.backoff = new Backoff();
     this.sendTimer = null;
     this.lastSent = 0;
     this.wrestlers = null;
@@ -207,32 +206,25 @@ export class EditorView {
   // ------------------------------------------------------------------ the live solve
   connect() {
     if (this.stopped) return;
-    const socket = new WebSocket(websocketUrl(this.info.ws));
-    socket.binaryType = 'arraybuffer';
-    this.socket = socket;
-    socket.onopen = () => { this.backoff.reset(); this.status('solving…'); this.sentSeq = -1; this.sendDraft(); };
-    socket.onmessage = (event) => this.receive(event.data);
-    socket.onclose = (event) => {
-      if (this.stopped || socket !== this.socket) return;
-      if (event.code === IDLE_CLOSE) {
-        // Closed for idling (its slot is freed for others): come back at the next touch of a control.
-        this.socket = null;
-        this.status('paused while idle: move a control to go on');
-        return;
-      }
-      const delay = this.backoff.next();
-      this.status(event.code === 1013 ? 'the server is full: retrying…' : 'connection lost: retrying…');
-      setTimeout(() => this.connect(), delay);
-    };
+    // Retried after any close but an idle one (CloseCode.IDLE frees the session's slot for others): that
+    // one pauses the socket until the next touch of a control (scheduleSend).
+    this.socket = new ReconnectingSocket({
+      url: websocketUrl(this.info.ws),
+      finalCodes: new Set(),
+      pauseCodes: new Set([CloseCode.IDLE]),
+      onOpen: () => { this.socket.backoff.reset(); this.status('solving…'); this.sentSeq = -1; this.sendDraft(); },
+      onMessage: (message) => this.receive(message),
+      onStatus: ({ state, code }) => {
+        if (state === 'paused') this.status('paused while idle: move a control to go on');
+        else if (state === 'retrying') {
+          this.status(code === CloseCode.TRY_AGAIN ? 'the server is full: retrying…' : 'connection lost: retrying…');
+        }
+      },
+    });
+    this.socket.start();
   }
 
-  receive(data) {
-    let message;
-    try {
-      message = decodeMessage(data);
-    } catch {
-      return;
-    }
+  receive(message) {
     if (message.type === 'editor_frame') this.onFrame(message);
     else if (message.type === 'error' && message.code === 'rate_limited') {
       // The newest draft may be the one dropped: send it again shortly.
@@ -278,7 +270,7 @@ export class EditorView {
 
   scheduleSend() {
     this.seq += 1;
-    if (!this.socket) this.connect(); // back from an idle close: its onopen sends the newest draft
+    if (this.socket?.paused) this.socket.start(); // back from an idle close: its onOpen sends the newest draft
     if (this.sendTimer) return;
     const wait = Math.max(0, SEND_INTERVAL_MS - (performance.now() - this.lastSent));
     this.sendTimer = setTimeout(() => { this.sendTimer = null; this.sendDraft(); }, wait);
@@ -293,9 +285,7 @@ export class EditorView {
   }
 
   sendNow(message) {
-    if (!this.socket || this.socket.readyState !== 1) return false;
-    this.socket.send(encodeMessage(message));
-    return true;
+    return this.socket?.sendNow(message) ?? false;
   }
 
   status(text, settled = false) {
@@ -448,9 +438,7 @@ export class EditorView {
   dispose() {
     this.stopped = true;
     clearTimeout(this.sendTimer);
-    const socket = this.socket;
-    this.socket = null;
-    socket?.close(1000, 'bye');
+    this.socket?.stop();
     this.wrestlers?.forEach((w) => w.dispose());
     this.stage.dispose();
     this.root.hidden = true;

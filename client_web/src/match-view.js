@@ -4,6 +4,7 @@
 // is always the server's, about two snapshot intervals late and interpolated.
 
 import { Mesh, MeshBasicMaterial, RingGeometry } from 'three';
+import { CloseCode } from './close-codes.js';
 import { Connection } from './connection.js';
 import { DragController } from './drag.js';
 import { pointAlong } from './geometry.js';
@@ -189,7 +190,7 @@ export class MatchView {
   /** The connection ended for good: explain why, where the player can act on it. */
   closed({ code, error }) {
     const text = closeText(code, error);
-    if (error?.code === 'bad_token' || code === 4010) seatTokens.clear(this.link.matchId);
+    if (error?.code === 'bad_token' || code === CloseCode.BAD_TOKEN) seatTokens.clear(this.link.matchId);
     if (!this.welcomeMessage) {
       // Refused before the match was ever shown (bad link, full match...): say it in the lobby.
       const action = canSpectateAfter(code, error)
@@ -200,7 +201,7 @@ export class MatchView {
       return;
     }
     const actions = [{ label: 'Back to the lobby', primary: true, onClick: () => this.leave() }];
-    if (code === 4011 || code === 4010 || error?.code === 'bad_token') {
+    if (code === CloseCode.REPLACED || code === CloseCode.BAD_TOKEN || error?.code === 'bad_token') {
       actions.push({ label: 'Join again', onClick: () => this.navigate(`/?match=${encodeURIComponent(this.link.matchId)}`) });
     }
     this.hud.connection(text, actions);

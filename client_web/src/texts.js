@@ -1,6 +1,8 @@
 // Human words for the server's machine-readable refusals and close codes (shared/protocol.md), so a
 // player who hits a full match, a stale link or a dead server is told what happened and what to do.
 
+import { CloseCode } from './close-codes.js';
+
 const REFUSALS = {
   match_not_found: 'This match does not exist (any more). The link may be old or mistyped: start a new match.',
   match_full: 'This match is full: both seats are taken. You can still watch it.',
@@ -16,26 +18,26 @@ const REFUSALS = {
 };
 
 const CLOSES = {
-  1008: REFUSALS.abuse,
-  4001: REFUSALS.bad_protocol,
-  4004: REFUSALS.match_not_found,
-  4009: REFUSALS.match_full,
-  4010: REFUSALS.bad_token,
-  4011: REFUSALS.replaced,
-  4012: REFUSALS.match_closed,
+  [CloseCode.POLICY]: REFUSALS.abuse,
+  [CloseCode.BAD_HELLO]: REFUSALS.bad_protocol,
+  [CloseCode.MATCH_NOT_FOUND]: REFUSALS.match_not_found,
+  [CloseCode.SEAT_UNAVAILABLE]: REFUSALS.match_full,
+  [CloseCode.BAD_TOKEN]: REFUSALS.bad_token,
+  [CloseCode.REPLACED]: REFUSALS.replaced,
+  [CloseCode.MATCH_CLOSED]: REFUSALS.match_closed,
 };
 
 /** Why a connection ended for good: the server's error code if it sent one, else its close code. */
 export function closeText(code, error) {
   if (error?.code && REFUSALS[error.code]) return REFUSALS[error.code];
   if (CLOSES[code]) return CLOSES[code];
-  if (code === 1000) return 'The match connection was closed.';
+  if (code === CloseCode.NORMAL) return 'The match connection was closed.';
   return `The connection to the match ended (code ${code}).`;
 }
 
 /** Whether a failed join may still be watched (the match exists but has no seat for you). */
 export function canSpectateAfter(code, error) {
-  return error?.code === 'match_full' || error?.code === 'seat_taken' || (code === 4009 && !error);
+  return error?.code === 'match_full' || error?.code === 'seat_taken' || (code === CloseCode.SEAT_UNAVAILABLE && !error);
 }
 
 /** Shown while the connection is being retried. */
