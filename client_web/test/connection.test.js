@@ -1,48 +1,22 @@
-import { encode } from '@msgpack/msgpack';
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { Backoff } from '../src/backoff.js';
 import { Connection } from '../src/connection.js';
-import { decodeMessage } from '../src/protocol.js';
-
-/** A WebSocket stand-in: records what is sent; the test opens, answers and closes it. */
-class FakeSocket {
-  static all = [];
-
-  constructor(url) {
-    this.url = url;
-    this.readyState = 0;
-    this.sent = [];
-    FakeSocket.all.push(this);
-  }
-
-  send(bytes) { this.sent.push(decodeMessage(bytes)); }
-
-  close(code = 1000) { this.drop(code); }
-
-  open() { this.readyState = 1; this.onopen?.(); }
-
-  receive(message) { this.onmessage?.({ data: encode(message) }); }
-
-  drop(code) {
-    if (this.readyState === 3) return;
-    this.readyState = 3;
-    this.onclose?.({ code, reason: '' });
-  }
-}
+import { fakeSockets } from './fake-socket.js';
 
 const welcome = (token) => ({ type: 'welcome', seat: 0, token });
 
 describe('Connection', () => {
+  let sockets;
   let statuses;
   let received;
   const make = (options = {}) => new Connection({
-    url: 'ws://test/ws', join: { type: 'join', protocol: 1, match: 'abc' }, WebSocketImpl: FakeSocket,
+    url: 'ws://test/ws', join: { type: 'join', protocol: 1, match: 'abc' }, WebSocketImpl: sockets.FakeSocket,
     backoff: new Backoff({ jitter: 0 }), onMessage: (m) => received.push(m), onStatus: (s) => statuses.push(s), ...options,
   });
 
   beforeEach(() => {
     vi.useFakeTimers();
-    FakeSocket.all = [];
+    sockets = fakeSockets();
     statuses = [];
     received = [];
   });
@@ -52,23 +26,23 @@ describe('Connection', () => {
   it('joins first, then resumes with the token after a drop, waiting 100 ms, 200 ms, …', () => {
     const connection = make();
     connection.start();
-    FakeSocket.all[0].open();
-    expect(FakeSocket.all[0].sent[0].type).toBe('join');
-    FakeSocket.all[0].receive(welcome('T'.repeat(32)));
+    sockets.all[0].open();
+    expect(sockets.all[0].sent[0].type).toBe('join');
+    sockets.all[0].receive(welcome('T'.repeat(32)));
     expect(statuses.at(-1)).toEqual({ state: 'open' });
 
-    FakeSocket.all[0].drop(1006);
+    sockets.all[0].drop(1006);
     expect(statuses.at(-1)).toMatchObject({ state: 'retrying', delayMs: 100, attempt: 1 });
     vi.advanceTimersByTime(99);
-    expect(FakeSocket.all).toHaveLength(1);
+    expect(sockets.all).toHaveLength(1);
     vi.advanceTimersByTime(1);
-    expect(FakeSocket.all).toHaveLength(2);
-    FakeSocket.all[1].drop(1006); // the server is still away
+    expect(sockets.all).toHaveLength(2);
+    sockets.all[1].drop(1006); // the server is still away
     expect(statuses.at(-1)).toMatchObject({ delayMs: 200, attempt: 2 });
     vi.advanceTimersByTime(200);
-    FakeSocket.all[2].open();
-    expect(FakeSocket.all[2].sent[0]).toEqual({ type: 'resume', protocol: 1, token: 'T'.repeat(32) });
-    FakeSocket.all[2].receive(welcome(null));
+    sockets.all[2].open();
+    expect(sockets.all[2].sent[0]).toEqual({ type: 'resume', protocol: 1, token: 'T'.repeat(32) });
+    sockets.all[2].receive(welcome(null));
     expect(connection.backoff.attempt).toBe(0); // a real connection resets the backoff
     expect(connection.token).toBe('T'.repeat(32));
     connection.stop();
@@ -76,22 +50,22 @@ describe('Connection', () => {
 
   it('gives up on refusals retrying cannot fix, with the server\'s reason', () => {
     make().start();
-    FakeSocket.all[0].open();
-    FakeSocket.all[0].receive({ type: 'error', code: 'match_full', message: 'both seats are taken' });
-    FakeSocket.all[0].drop(4009);
+    sockets.all[0].open();
+    sockets.all[0].receive({ type: 'error', code: 'match_full', message: 'both seats are taken' });
+    sockets.all[0].drop(4009);
     expect(statuses.at(-1)).toMatchObject({ state: 'closed', code: 4009, error: { code: 'match_full' } });
     vi.advanceTimersByTime(10_000);
-    expect(FakeSocket.all).toHaveLength(1);
+    expect(sockets.all).toHaveLength(1);
   });
 
   it('sends intents only while the seat is live', () => {
     const connection = make();
     connection.start();
-    FakeSocket.all[0].open();
+    sockets.all[0].open();
     expect(connection.send({ type: 'ready' })).toBe(false); // before welcome
-    FakeSocket.all[0].receive(welcome('T'.repeat(32)));
+    sockets.all[0].receive(welcome('T'.repeat(32)));
     expect(connection.send({ type: 'ready' })).toBe(true);
-    expect(FakeSocket.all[0].sent.at(-1)).toEqual({ type: 'ready' });
+    expect(sockets.all[0].sent.at(-1)).toEqual({ type: 'ready' });
     connection.stop();
   });
 
@@ -99,12 +73,12 @@ describe('Connection', () => {
     let now = 1000;
     const connection = make({ now: () => now });
     connection.start();
-    FakeSocket.all[0].open();
-    FakeSocket.all[0].receive(welcome('T'.repeat(32)));
+    sockets.all[0].open();
+    sockets.all[0].receive(welcome('T'.repeat(32)));
     vi.advanceTimersByTime(2000);
-    const ping = FakeSocket.all[0].sent.find((m) => m.type === 'ping');
+    const ping = sockets.all[0].sent.find((m) => m.type === 'ping');
     now += 40;
-    FakeSocket.all[0].receive({ type: 'pong', id: ping.id, time: 5 });
+    sockets.all[0].receive({ type: 'pong', id: ping.id, time: 5 });
     expect(connection.rttMs).toBe(40);
     connection.stop();
   });
@@ -113,26 +87,26 @@ describe('Connection', () => {
     let now = 0;
     const connection = make({ now: () => now });
     connection.start();
-    FakeSocket.all[0].open();
-    FakeSocket.all[0].receive(welcome('T'.repeat(32)));
+    sockets.all[0].open();
+    sockets.all[0].receive(welcome('T'.repeat(32)));
     now = 7000; // nothing heard for 7 s
     vi.advanceTimersByTime(2000);
     expect(statuses.at(-1)).toMatchObject({ state: 'retrying' });
     vi.advanceTimersByTime(100);
-    expect(FakeSocket.all).toHaveLength(2);
+    expect(sockets.all).toHaveLength(2);
     vi.advanceTimersByTime(10_000);
-    expect(FakeSocket.all).toHaveLength(2); // one reconnect, not one per close notice
+    expect(sockets.all).toHaveLength(2); // one reconnect, not one per close notice
     connection.stop();
   });
 
   it('leaving says so to the server and stops reconnecting', () => {
     const connection = make();
     connection.start();
-    FakeSocket.all[0].open();
-    FakeSocket.all[0].receive(welcome('T'.repeat(32)));
+    sockets.all[0].open();
+    sockets.all[0].receive(welcome('T'.repeat(32)));
     connection.leave();
-    expect(FakeSocket.all[0].sent.at(-1)).toEqual({ type: 'leave' });
+    expect(sockets.all[0].sent.at(-1)).toEqual({ type: 'leave' });
     vi.advanceTimersByTime(10_000);
-    expect(FakeSocket.all).toHaveLength(1);
+    expect(sockets.all).toHaveLength(1);
   });
 });

@@ -1,27 +1,8 @@
-import { encode } from '@msgpack/msgpack';
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { Backoff } from '../src/backoff.js';
 import { CloseCode } from '../src/close-codes.js';
 import { ReconnectingSocket } from '../src/socket.js';
-import { decodeMessage } from '../src/protocol.js';
-
-/** A WebSocket stand-in (per test: the list of sockets made is the test's own). */
-function fakeSockets() {
-  const all = [];
-  class FakeSocket {
-    constructor(url) { Object.assign(this, { url, readyState: 0, sent: [] }); all.push(this); }
-    send(bytes) { this.sent.push(decodeMessage(bytes)); }
-    close(code = CloseCode.NORMAL) { this.drop(code); }
-    open() { this.readyState = 1; this.onopen?.(); }
-    receive(message) { this.onmessage?.({ data: encode(message) }); }
-    drop(code) {
-      if (this.readyState === 3) return;
-      this.readyState = 3;
-      this.onclose?.({ code, reason: '' });
-    }
-  }
-  return { all, FakeSocket };
-}
+import { fakeSockets } from './fake-socket.js';
 
 describe('ReconnectingSocket (the posture editor\'s way)', () => {
   let sockets;
