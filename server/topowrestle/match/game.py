@@ -224,6 +224,7 @@ class MatchLogic:
         self._start_attack(state, seat, move, counter, out)
 
     def _start_attack(self, state: MatchState, seat: int, move: str, counter: bool, out: TickOutput) -> None:
+        assert self.offers is not None  # _pick refuses every pick without an FSM
         T = self._T(state, seat)
         state.attack = Attack(seat, move, AttackClock(state.clock), self.offers.start(move, T), counter=counter)
         self.phases.transition(state, Phase.ATTACK)
@@ -291,9 +292,9 @@ class MatchLogic:
             if state.clock < state.cooldown_until:
                 state.offered, state.node = NOTHING_OFFERED, None
             else:
-                view = self.offers.free(self._T(state, 0), state.duel.q(0), state.duel.q(1))
-                state.offered = view.attacks
-                state.node = next((n for n, a in zip(view.nodes, view.attacks, strict=True) if a), None)
+                free = self.offers.free(self._T(state, 0), state.duel.q(0), state.duel.q(1))
+                state.offered = free.attacks
+                state.node = next((n for n, a in zip(free.nodes, free.attacks, strict=True) if a), None)
             self.phases.transition(state, Phase.ENGAGED if any(state.offered) else Phase.FREE)
             state.tangles = []
             return
@@ -317,6 +318,7 @@ class MatchLogic:
     def _track(self, state: MatchState, attack: Attack, reset_roles: bool = False) -> None:
         """Make the Duel's attacker track ``attack.tangles`` (the FSM's next targets for the move)."""
         duel = state.duel
+        assert self.offers is not None  # an attack exists only with an FSM
         if reset_roles or duel.attacker != attack.attacker:
             duel.set_roles(attack.attacker, self.offers.move(attack.move))  # resets IK mode
             attack.ik = False

@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import StrEnum
 
 from topowrestle.match.settings import Settings
@@ -37,11 +37,10 @@ class AttackClock:
     peak: float = 0.0
     progress: float = 0.0
     lock_since: float | None = None
-    rose_at: float | None = None  # when the peak last rose by stall_progress_step (None: not yet)
+    rose_at: float = field(init=False)  # when the peak last rose by stall_progress_step (at first: the start)
 
     def __post_init__(self) -> None:
-        if self.rose_at is None:
-            self.rose_at = self.started_at
+        self.rose_at = self.started_at
 
     def held_for(self, now: float) -> float:
         """Seconds the designed state has been held (0 when not in it)."""

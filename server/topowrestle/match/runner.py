@@ -55,7 +55,7 @@ def taking_turns(gate: threading.Semaphore | None, wait_s: float) -> Iterator[bo
     try:
         yield turn
     finally:
-        if turn:
+        if turn and gate is not None:
             gate.release()
 
 
@@ -113,11 +113,13 @@ class MatchRunner:
         """Give the seat ``token`` holds to ``recipient``; an older connection of that seat is closed."""
         async with self._lock:
             result = self.logic.reconnect(self.state, token, self.clock.now())
-            previous = self.players[result.seat]
+            seat = result.seat
+            assert seat is not None  # a resumed token always holds a seat
+            previous = self.players[seat]
             if previous is not None and previous is not recipient:
                 previous.close(ErrorCode.REPLACED, "this seat was resumed from another connection")
-            self.players[result.seat] = recipient
-            recipient.deliver(Outgoing(result.seat, "reliable", result.welcome))
+            self.players[seat] = recipient
+            recipient.deliver(Outgoing(seat, "reliable", result.welcome))
             self._deliver(result.messages)
             return result
 

@@ -104,8 +104,8 @@ def release_controls(state: MatchState, seat: int) -> None:
 
 def expired(state: MatchState, now: float, settings: Settings) -> list[int]:
     """Seats away for ``seat_hold_s`` or longer (to be vacated)."""
-    return [seat for seat in (0, 1) if state.seats[seat].away_since is not None
-            and now - state.seats[seat].away_since >= settings.seat_hold_s]
+    away = ((seat, state.seats[seat].away_since) for seat in (0, 1))
+    return [seat for seat, since in away if since is not None and now - since >= settings.seat_hold_s]
 
 
 def vacate(state: MatchState, seat: int, event: str, out: TickOutput) -> None:

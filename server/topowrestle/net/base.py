@@ -182,14 +182,15 @@ class SocketSession:
     async def _read(self) -> None:
         while True:
             timeout = None if self.outbox.closing else self.receive_timeout()
-            try:
-                if timeout is None:
-                    message = await self.ws.receive()
-                else:
-                    message = await asyncio.wait_for(self.ws.receive(), timeout[0])
-            except TimeoutError:
-                timeout[1]()
-                continue
+            if timeout is None:
+                message = await self.ws.receive()
+            else:
+                seconds, on_timeout = timeout
+                try:
+                    message = await asyncio.wait_for(self.ws.receive(), seconds)
+                except TimeoutError:
+                    on_timeout()
+                    continue
             if message["type"] == "websocket.disconnect":
                 return
             if self.outbox.closing:

@@ -15,11 +15,12 @@ from __future__ import annotations
 import asyncio
 import logging
 from collections.abc import Callable
-from typing import Protocol
+from typing import Protocol, cast
 
 from starlette.websockets import WebSocket
 
 from topowrestle.match.errors import CloseCode, ErrorCode, JoinError, ProtocolError
+from topowrestle.match.intents import Intent
 from topowrestle.match.messages import Outgoing
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.runner import MatchRunner
@@ -110,7 +111,8 @@ class ClientSession(SocketSession):
         elif self.seat is None:
             self.on_violation(ProtocolError(ErrorCode.READ_ONLY, "spectators cannot send intents"), spec.type)
         else:
-            self.runner.submit(self, msg)  # a full queue drops it (counted by the runner)
+            # Not hello, leave or ping: the decoder built an intent. A full queue drops it (counted by the runner).
+            self.runner.submit(self, cast(Intent, msg))
 
     async def _hello(self, msg: Join | Resume) -> None:
         manager = self.matches
