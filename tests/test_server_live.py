@@ -248,7 +248,9 @@ async def test_persistent_violations_close_with_1008_while_the_match_goes_on(ser
     assert code == 1008
     codes = [m["code"] for m in messages if m["type"] == "error"]
     assert codes.count("bad_field") >= 15 and codes[-1] == "abuse"
-    snap = await good.next_matching(lambda m: m["type"] == "snapshot" and not m["players"][1]["connected"])
+    joined_at = bad.welcome["state"]["tick"]  # (snapshots from before seat 1 was taken show it free)
+    snap = await good.next_matching(lambda m: m["type"] == "snapshot" and m["tick"] > joined_at
+                                    and not m["players"][1]["connected"])
     assert snap["players"][1]["taken"]  # the offender's seat is held like any dropped seat
     assert not [m for m in [await good.recv() for _ in range(5)] if m["type"] == "error"]
     await good.close()
