@@ -21,6 +21,8 @@ from topowrestle.control.context import NEAR_CLEARANCE, BodyState, PairState, St
 from topowrestle.control.geometry import segment_distance_rows, segment_distances
 from topowrestle.topology import desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
 
+pytestmark = pytest.mark.unit
+
 RTOL = 1e-10
 
 
@@ -300,6 +302,7 @@ def probe(value: str | None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", PROBE], env=env, capture_output=True, text=True, timeout=300)
 
 
+@pytest.mark.process
 def test_switch_numpy_runs_the_reference_path_and_never_imports_numba():
     result = probe("numpy")
     assert result.returncode == 0, result.stderr
@@ -307,6 +310,7 @@ def test_switch_numpy_runs_the_reference_path_and_never_imports_numba():
     assert report == {"backend": "numpy", "numba_imported": False, "kernel_modules": []}
 
 
+@pytest.mark.process
 def test_default_runs_the_compiled_kernels():
     result = probe(None)
     assert result.returncode == 0, result.stderr
@@ -316,6 +320,7 @@ def test_default_runs_the_compiled_kernels():
             "topowrestle.control._kernels"} <= set(report["kernel_modules"])
 
 
+@pytest.mark.process
 def test_switch_refuses_an_unknown_value_with_a_clear_error():
     result = probe("fortran")
     assert result.returncode != 0
@@ -334,6 +339,7 @@ def test_use_restores_the_previous_backend_and_refuses_unknown_names():
         pass
 
 
+@pytest.mark.process
 def test_the_cache_directory_is_chosen_before_numba_is_imported(tmp_path):
     """NUMBA_CACHE_DIR wins, then TOPOWRESTLE_NUMBA_CACHE, then var/numba-cache in the repository."""
     code = "import topowrestle.kernels as k, numba; print(numba.config.CACHE_DIR); print(k.cache_dir())"

@@ -7,7 +7,11 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 import topowrestle
+
+pytestmark = pytest.mark.unit
 
 PACKAGE = Path(topowrestle.__file__).parent
 #: Each core layer and what it may import (itself, the layers below it, the package's top-level modules).
