@@ -138,8 +138,15 @@ class EditorSession:
     # ------------------------------------------------------------------ inbound
     async def _read(self) -> None:
         while True:
-            try:
-                message = await asyncio.wait_for(self.ws.receive(), self.settings.editor_idle_s)
+            try:  # replies wait for the client to read them (as in ClientSession._read)
+                async with asyncio.timeout(self.settings.send_stall_s):
+                    await self.outbox.room()
+            except TimeoutError:
+                self._drop("too_slow")
+                return
+            try:  # asyncio.timeout, not wait_for (which may swallow this task's cancel on Python 3.11)
+                async with asyncio.timeout(self.settings.editor_idle_s):
+                    message = await self.ws.receive()
             except TimeoutError:
                 self._close(ErrorCode.IDLE, f"nothing received for {self.settings.editor_idle_s:g} s")
                 continue

@@ -4,6 +4,8 @@
   ``put_reliable`` returns False when that limit is hit — the client is not keeping up and is dropped.
 * At most one snapshot waits: a newer snapshot replaces an unsent older one (counted by the caller),
   so a client on a slow link gets fewer, fresher snapshots and the server's memory stays bounded.
+* Replies to the client's own messages (pongs, errors) are back-pressured instead: the reader awaits
+  ``room()`` before it reads on, so a burst within the rate budget never overflows the queue.
 * ``close`` queues the end: pending reliable messages go out first (an error before its close), the
   pending snapshot is discarded.
 
@@ -31,6 +33,7 @@ class Outbox:
         self._snapshot: bytes | None = None
         self._close: CloseRequest | None = None
         self._ready = asyncio.Event()
+        self._drained = asyncio.Event()  # set whenever a reliable message leaves the queue
 
     def put_reliable(self, data: bytes, kind: str = "reliable") -> bool:
         """Queue an in-order message; False (nothing queued) when ``limit`` messages already wait.
@@ -59,6 +62,13 @@ class Outbox:
             self._snapshot = None
             self._ready.set()
 
+    async def room(self) -> None:
+        """Return once at most half of ``limit`` reliable messages wait (at once if so, or when closing):
+        the other half stays free for the match's events, which never wait."""
+        while len(self._reliable) > self.limit // 2 and self._close is None:
+            self._drained.clear()
+            await self._drained.wait()
+
     @property
     def closing(self) -> bool:
         return self._close is not None
@@ -68,6 +78,7 @@ class Outbox:
         or the close request once nothing reliable is left."""
         while True:
             if self._reliable:
+                self._drained.set()
                 return self._reliable.popleft()
             if self._close is not None:
                 return self._close

@@ -7,7 +7,8 @@ violation budget — when that is spent the connection is closed with 1008. Befo
 invalid or other message ends the connection (4001): unauthenticated connections get no slack.
 
 The writer drains the outbox; a send that stays blocked for ``send_stall_s`` (the client stopped
-reading) or an outbox that overflows drops the client at once, with no effect on the match (which
+reading), replies the reader cannot queue for that long, or match events that overflow the outbox drop
+the client at once, with no effect on the match (which
 only ever queues). A dropped player's seat is held by the match for a resume.
 """
 
@@ -78,7 +79,10 @@ async def write_outbox(ws: WebSocket, outbox: Outbox, settings: Settings, metric
             return
         kind, data = item
         try:
-            await asyncio.wait_for(ws.send_bytes(data), settings.send_stall_s)
+            # asyncio.timeout, not wait_for: on Python 3.11 wait_for swallows a cancel that arrives as its
+            # (instant) send completes, and this writer would outlive its session, half-alive.
+            async with asyncio.timeout(settings.send_stall_s):
+                await ws.send_bytes(data)
         except TimeoutError:
             drop("too_slow")
             return
@@ -153,8 +157,16 @@ class ClientSession:
     async def _read(self) -> None:
         while True:
             try:
+                # Back-pressure: replies to this client wait for it to read them (up to send_stall_s).
+                async with asyncio.timeout(self.settings.send_stall_s):
+                    await self.outbox.room()
+            except TimeoutError:
+                self._drop("too_slow")
+                return
+            try:
                 if self.runner is None and not self.outbox.closing:
-                    message = await asyncio.wait_for(self.ws.receive(), self.settings.hello_timeout_s)
+                    async with asyncio.timeout(self.settings.hello_timeout_s):
+                        message = await self.ws.receive()
                 else:
                     message = await self.ws.receive()
             except TimeoutError:
