@@ -18,11 +18,14 @@ This layer validates and forwards; rules live in ``topowrestle.match``.
 from __future__ import annotations
 
 import contextlib
+import math
 import socket
 import sys
 from typing import Literal
 
 from fastapi import FastAPI, HTTPException, Request, WebSocket
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
@@ -55,6 +58,33 @@ class CreateMatch(BaseModel):
                            description="a chosen match id (e.g. a fixed demo match); 409 if it is taken")
 
 
+#: How deep ``json_safe`` copies an echoed input; deeper containers are elided (a body may nest far).
+ECHO_DEPTH = 8
+
+
+def json_safe(value: object, depth: int = 0) -> object:
+    """``value`` (decoded JSON) with what strict JSON cannot carry made printable: NaN and ±Infinity
+    (also 1e400, which parses as Infinity) as their names, lone surrogates in strings and keys escaped
+    (``\\ud800``), containers deeper than ``ECHO_DEPTH`` as ``"…"``."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, str):
+        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    if isinstance(value, dict | list | tuple):
+        if depth >= ECHO_DEPTH:
+            return "…"
+        if isinstance(value, dict):
+            return {str(json_safe(k, depth)): json_safe(v, depth + 1) for k, v in value.items()}
+        return [json_safe(v, depth + 1) for v in value]
+    return value
+
+
+async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
+    """FastAPI's 422 ``{"detail": [errors]}``, made JSON-safe: the default handler fails (a 500) echoing
+    an input that holds NaN, Infinity or a lone surrogate."""
+    return JSONResponse({"detail": json_safe(jsonable_encoder(exc.errors()))}, status_code=422)
+
+
 def _links(match_id: str, seats: tuple[int, ...]) -> dict[str, str]:
     links = {f"seat{s}": f"/?match={match_id}&seat={s}" for s in seats}
     links["spectate"] = f"/?match={match_id}&spectate=1"
@@ -84,6 +114,7 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     app = FastAPI(title="topowrestle", version=__version__, docs_url="/api/docs", openapi_url="/api/openapi.json",
                   lifespan=lifespan)
     app.state.game = game
+    app.add_exception_handler(RequestValidationError, invalid_request)
     skeleton_spec = game.logic.skeleton.spec
 
     @app.get("/healthz")
