@@ -32,6 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BOT_KINDS
+from topowrestle.editor.library import MAX_BODY_BYTES
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.settings import Settings
@@ -48,7 +49,7 @@ WS_PATH = "/ws"
 class CreateMatch(BaseModel):
     """Body of ``POST /api/matches`` (all optional)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # strict: bot_seat "1", true or 1.0 is a 422
     bot: Literal[BOT_KINDS] | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
     bot_move: str | None = Field(None, max_length=48,
@@ -85,6 +86,39 @@ async def invalid_request(_request: Request, exc: RequestValidationError) -> JSO
     return JSONResponse({"detail": json_safe(jsonable_encoder(exc.errors()))}, status_code=422)
 
 
+class BodyLimit:
+    """ASGI middleware: an HTTP request body above ``limit`` bytes is a 413 ``too_large`` — told by its
+    Content-Length before anything is read, or (chunked) as soon as the bytes received pass the limit."""
+
+    def __init__(self, app, limit: int = MAX_BODY_BYTES) -> None:
+        self.app, self.limit = app, limit
+
+    def _too_large(self) -> HTTPException:
+        return HTTPException(413, detail={"code": "too_large",
+                                          "message": f"a request body is at most {self.limit} bytes"})
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        length = dict(scope["headers"]).get(b"content-length", b"0")
+        if not length.isdigit() or int(length) > self.limit:
+            refusal = self._too_large()
+            await JSONResponse({"detail": refusal.detail}, refusal.status_code)(scope, receive, send)
+            return
+        received = 0
+
+        async def counted():
+            nonlocal received
+            message = await receive()
+            received += len(message.get("body", b""))
+            if received > self.limit:
+                raise self._too_large()  # FastAPI passes an HTTPException raised while it reads the body on
+            return message
+
+        await self.app(scope, counted, send)
+
+
 def _links(match_id: str, seats: tuple[int, ...]) -> dict[str, str]:
     links = {f"seat{s}": f"/?match={match_id}&seat={s}" for s in seats}
     links["spectate"] = f"/?match={match_id}&spectate=1"
@@ -115,6 +149,7 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
                   lifespan=lifespan)
     app.state.game = game
     app.add_exception_handler(RequestValidationError, invalid_request)
+    app.add_middleware(BodyLimit)
     skeleton_spec = game.logic.skeleton.spec
 
     @app.get("/healthz")

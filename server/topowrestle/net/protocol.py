@@ -23,8 +23,12 @@ from topowrestle.match.settings import Settings
 
 MATCH_ID_PATTERN = re.compile(r"^[A-Za-z0-9_-]{1,32}$")
 TOKEN_PATTERN = re.compile(r"^[A-Za-z0-9_-]{16,64}$")
-#: Display names: printable, no control characters.
-NAME_PATTERN = re.compile(r"^[^\x00-\x1f\x7f]*$")
+#: Display names: printable — no control (Unicode Cc), format (Cf: bidi overrides such as U+202E, zero-width
+#: characters) or line/paragraph separator (Zl, Zp) characters; every such code point of Unicode 14.
+NAME_PATTERN = re.compile(r"^[^\x00-\x1f\x7f-\x9f\xad\u0600-\u0605\u061c\u06dd\u070f\u0890-\u0891\u08e2\u180e"
+                          r"\u200b-\u200f\u2028-\u202e\u2060-\u2064\u2066-\u206f\ufeff\ufff9-\ufffb\U000110bd"
+                          r"\U000110cd\U00013430-\U00013438\U0001bca0-\U0001bca3\U0001d173-\U0001d17a\U000e0001"
+                          r"\U000e0020-\U000e007f]*\Z")
 PING_ID_MAX = 2**31 - 1
 
 
@@ -205,6 +209,15 @@ def _reject_ext(code: int, data: bytes) -> object:
     raise ValueError(f"msgpack extension type {code} is not part of the protocol")
 
 
+def _reject_timestamps(container: dict | list) -> dict | list:
+    """msgpack decodes its timestamp extension (type -1) itself, past ``ext_hook``: refuse it in any map
+    or array (a top-level one is not a map, so malformed anyway)."""
+    values = container.values() if isinstance(container, dict) else container
+    if any(isinstance(v, msgpack.Timestamp) for v in values):
+        raise ValueError("msgpack extension type -1 (timestamp) is not part of the protocol")
+    return container
+
+
 class Protocol:
     """Decoder/validator of client messages and encoder of server messages for one server's limits."""
 
@@ -222,7 +235,8 @@ class Protocol:
                                                          f"bytes, got {len(data)}")
         try:
             # The frame is ≤ max_message_bytes, which bounds every string, array and map inside it.
-            raw = msgpack.unpackb(data, raw=False, strict_map_key=True, ext_hook=_reject_ext, timestamp=0)
+            raw = msgpack.unpackb(data, raw=False, strict_map_key=True, ext_hook=_reject_ext, timestamp=0,
+                                 object_hook=_reject_timestamps, list_hook=_reject_timestamps)
         except Exception as exc: # any failure to decode is the client's malformed frame
             raise ProtocolError(ErrorCode.MALFORMED, f"not a valid msgpack value: {type(exc).__name__}") from None
         if not isinstance(raw, dict) or not isinstance(raw.get("type"), str):
