@@ -10,6 +10,7 @@ import pytest
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
+import rawws
 from topowrestle.bots import GameClient
 from topowrestle.net.live import LiveServer
 
@@ -100,3 +101,21 @@ async def test_spectators_that_stop_reading_are_dropped_and_free_their_places(se
         ws.transport.abort()
     await watcher.close()
     await player.close()
+
+
+async def test_a_player_that_stops_reading_is_dropped_within_seconds_and_reported_away(server):
+    mid = server.create_match()["id"]
+    other = await GameClient.join(server.ws_url, mid, seat=0)
+    sock = rawws.handshake(server.port)  # a default socket: the kernel's receive buffer as any client has it
+    sock.sendall(rawws.message({"type": "join", "protocol": 1, "match": mid, "seat": 1}))
+    joined = await other.next_matching(lambda m: event("player_joined")(m) and m["seat"] == 1)
+    dropped = server.metrics().get('topowrestle_clients_dropped_total{reason="too_slow"}', 0)
+    away = await other.next_matching(event("player_away"), timeout=30)  # it never reads a byte
+    waited = away["_received"] - joined["_received"]
+    # send_stall_s is 1 s here: the time to fill the client's receive buffer (~128 KiB) with snapshots,
+    # then 1 s without the peer taking any byte — not the 8 s or more of waiting for send() to block.
+    assert away["seat"] == 1 and waited < 6.0, f"dropped after {waited:.1f} s"
+    assert server.metrics()['topowrestle_clients_dropped_total{reason="too_slow"}'] == dropped + 1
+    assert server.status(mid)["players"][1]["taken"]  # held for a resume
+    sock.close()
+    await other.close()

@@ -82,7 +82,8 @@ class Settings:
     # ---------------------------------------------------------------- outbound messages
     outgoing_queue_len: int = _setting(64, "queued reliable messages (events, errors, replies) per client; a "
                                            "client that lets it overflow is dropped", 1, 100000)
-    send_stall_s: float = _setting(3.0, "a send blocked this long (client not reading) drops the client", 0.05, 600.0)
+    send_stall_s: float = _setting(3.0, "a client that takes none of the bytes written to it (or "
+                                        "whose send stays blocked) this long is dropped", 0.05, 600.0)
     send_buffer_bytes: int = _setting(65536, "kernel send buffer of every connection (SO_SNDBUF, no autotuning): "
                                              "bounds the stale data queued for a slow client, so newer "
                                              "snapshots replace unsent ones and a stalled client is noticed",

@@ -29,6 +29,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
+from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
 
 from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BOT_KINDS
@@ -39,7 +40,7 @@ from topowrestle.match.settings import Settings
 from topowrestle.net.editor_routes import add_editor_routes
 from topowrestle.net.protocol import MATCH_ID_PATTERN
 from topowrestle.net.server import GameServer
-from topowrestle.net.session import ClientSession, serve_capped
+from topowrestle.net.session import TRANSPORT_KEY, ClientSession, serve_capped
 
 CLIENT_DIST = REPO_ROOT / "client_web" / "dist"
 CLIENT_PLACEHOLDER = REPO_ROOT / "client_web" / "placeholder.html"
@@ -224,11 +225,21 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     return app
 
 
+class TransportInScope(WebSocketsSansIOProtocol):
+    """uvicorn's websocket protocol, handing its asyncio transport to the app in the connection's scope
+    (``scope[TRANSPORT_KEY]``): the writer measures on it whether the peer still takes what is sent."""
+
+    def handle_connect(self, event) -> None:
+        super().handle_connect(event)
+        if getattr(self, "scope", None) is not None:  # (no scope: the handshake was refused)
+            self.scope[TRANSPORT_KEY] = self.transport
+
+
 def uvicorn_config(app: FastAPI, settings: Settings, host: str, port: int, **extra):
     """uvicorn configured from ``settings``: frame-size cap, keepalive, no compression (binary poses)."""
     import uvicorn
 
-    return uvicorn.Config(app, host=host, port=port, ws="websockets-sansio", ws_max_size=settings.max_frame_bytes,
+    return uvicorn.Config(app, host=host, port=port, ws=TransportInScope, ws_max_size=settings.max_frame_bytes,
                           ws_ping_interval=settings.keepalive_interval_s, ws_ping_timeout=settings.keepalive_timeout_s,
                           ws_per_message_deflate=False, lifespan="on", **extra)
 

@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import fcntl
 import logging
+import struct
+import termios
 import time
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Protocol
@@ -67,15 +70,62 @@ async def serve_capped(ws: WebSocket, game: GameServer, count: str, limit: int, 
         setattr(game, count, getattr(game, count) - 1)
 
 
+#: Where the websocket protocol (``topowrestle.net.app.TransportInScope``) puts its asyncio transport.
+TRANSPORT_KEY = "topowrestle.transport"
+
+
+class SendProgress:
+    """Whether the peer is still taking what was written to it.
+
+    Pending bytes are those written and not yet acknowledged by the peer's TCP: asyncio's write buffer
+    plus the kernel's send queue (``TIOCOUTQ``, Linux; elsewhere the write buffer only). A peer that
+    reads leaves nothing pending, or less than after the previous write; one that stopped reading
+    leaves them growing once its receive buffer is full. ``stalled()`` — called before each write —
+    is true after ``stall_s`` seconds without such progress.
+    """
+
+    def __init__(self, transport: asyncio.WriteTransport | None, stall_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.transport, self.stall_s, self._clock = transport, stall_s, clock
+        sock = transport.get_extra_info("socket") if transport is not None else None
+        self._fd = sock.fileno() if sock is not None and hasattr(termios, "TIOCOUTQ") else None
+        self._after_write = 0
+        self._since = clock()
+
+    def pending(self) -> int:
+        """Bytes written to the peer and not yet acknowledged (0 without a transport)."""
+        if self.transport is None or self.transport.is_closing():
+            return 0
+        queued = self.transport.get_write_buffer_size()
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                queued += struct.unpack("i", fcntl.ioctl(self._fd, termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+        return queued
+
+    def stalled(self) -> bool:
+        now, pending = self._clock(), self.pending()
+        if pending == 0 or pending < self._after_write:
+            self._since = now
+        return now - self._since >= self.stall_s
+
+    def written(self) -> None:
+        self._after_write = self.pending()
+
+
 async def write_outbox(ws: WebSocket, outbox: Outbox, settings: Settings, metrics: Metrics,
                        drop: Callable[[str], None]) -> None:
     """A connection's writer: drain ``outbox`` into ``ws`` until its close request (sent, then done) or
-    the connection fails. A send blocked for ``send_stall_s`` calls ``drop("too_slow")`` and stops."""
+    the connection fails. A peer that takes nothing of what was written for ``send_stall_s``
+    (``SendProgress``), or a send blocked that long, calls ``drop("too_slow")`` and stops."""
+    progress = SendProgress(ws.scope.get(TRANSPORT_KEY), settings.send_stall_s)
     while True:
         item = await outbox.get()
         if isinstance(item, CloseRequest):
             with contextlib.suppress(Exception):
                 await asyncio.wait_for(ws.close(item.code, item.reason), settings.close_timeout_s)
+            return
+        if progress.stalled():
+            drop("too_slow")
             return
         kind, data = item
         try:
@@ -88,6 +138,7 @@ async def write_outbox(ws: WebSocket, outbox: Outbox, settings: Settings, metric
             return
         except Exception: # any failure to write means the connection is gone
             return
+        progress.written()
         metrics.messages_out.inc(kind)
 
 
