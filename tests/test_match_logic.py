@@ -215,12 +215,12 @@ def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
 def test_the_attacker_may_switch_move_mid_way(logic):
     m = started(logic)
     launch(m, "front_headlock")
-    m.run(120, until=lambda s: "double_underhook" in s.offers[0])
-    assert "double_underhook" in m.state.offers[0]
-    m.tick((0, Pick("double_underhook")))
+    m.run(120, until=lambda s: "front_bear_hug" in s.offers[0])
+    assert "front_bear_hug" in m.state.offers[0]
+    m.tick((0, Pick("front_bear_hug")))
     switched = m.events("move_switched")[-1]
-    assert (switched["previous"], switched["move"]) == ("front_headlock", "double_underhook")
-    assert m.state.attack.move == "double_underhook" and m.state.attack.attacker == 0
+    assert (switched["previous"], switched["move"]) == ("front_headlock", "front_bear_hug")
+    assert m.state.attack.move == "front_bear_hug" and m.state.attack.attacker == 0
 
 
 def test_a_defender_holding_a_counter_can_take_over_the_attack(logic):

@@ -105,12 +105,16 @@ class Offers:
         node = location.node
         # Switches follow the attack's own path (the global nearest node also counts a limb's incidental
         # contacts, so it can sit on another move's path while this attack is half-formed).
-        switches = tuple(self._fsm.switches(move, T_ad))
+        # Counter-only moves are launched by the defender, never switched to (protocol.md §5 `counter`).
+        switches = tuple(m for m in self._fsm.switches(move, T_ad) if not self.is_counter(m))
         counters = tuple(self._fsm.counters(node)) if node is not None else ()
         return AttackView(node, float(self._fsm.progress(move, T_ad)), tuple(self._fsm.next_tangles(move, T_ad)),
                           switches, counters)
 
     def switch(self, from_move: str, to_move: str, T_ad: np.ndarray) -> tuple[Tangle, ...] | None:
-        """Tangles kept when switching mid-way, or None when the FSM has no such switch from here."""
+        """Tangles kept when switching mid-way, or None when the FSM has no such switch from here (or
+        ``to_move`` is counter-only: never a switch)."""
+        if self.is_counter(to_move):
+            return None
         kept = self._fsm.switch(from_move, to_move, T_ad)
         return None if kept is None else tuple(kept)
