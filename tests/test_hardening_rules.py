@@ -1,14 +1,20 @@
 """Match rules a client written from shared/protocol.md relies on, driven headless with the real QPs and
-FSM: counter-only moves are never offered or accepted as switches."""
+FSM: counter-only moves are never offered or accepted as switches; the lock timer runs only at the
+progress snapshots show."""
 
+import msgpack
 import pytest
 
+from topowrestle.bots.brains import make_brain
+from topowrestle.bots.client import poses
 from topowrestle.control.simulate import start_configurations
 from topowrestle.match import MatchLogic, Phase, Settings, build_logic
 from topowrestle.match.headless import HeadlessMatch
 from topowrestle.match.intents import Pick
+from topowrestle.net.protocol import Protocol
 
 FAST = Settings(countdown_s=0.5, intermission_s=0.5, lock_hold_s=1.0, attack_stall_s=3.0)
+RULES = Settings(countdown_s=0.5, intermission_s=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -16,6 +22,24 @@ def logic() -> MatchLogic:
     logic = build_logic(FAST)
     assert logic.offers is not None, "these tests need the built FSM (shared/fsm.json)"
     return logic
+
+
+@pytest.fixture(scope="module")
+def default_rules() -> MatchLogic:
+    """The default lock/escape rules (lock_hold_s 3 s, attack_stall_s 5 s), short pauses."""
+    return build_logic(RULES)
+
+
+def bot_intents(m: HeadlessMatch, brains: dict, protocol: Protocol) -> list:
+    """Feed each seat's latest snapshot to its bot brain; its messages go through the real decoder."""
+    intents = []
+    for seat, brain in brains.items():
+        snap = next(o.payload for o in reversed(m.sent) if o.kind == "snapshot" and o.to == seat)
+        pose = poses(snap, m.logic.skeleton.n_segments, len(snap["q"]) // 8)
+        for type_, fields in brain.on_snapshot(snap, pose):
+            _, intent = protocol.decode(msgpack.packb({"type": type_, **fields}))
+            intents.append((seat, intent))
+    return intents
 
 
 def attacking(logic: MatchLogic, move: str) -> HeadlessMatch:
@@ -56,3 +80,25 @@ def test_a_counter_only_move_picked_by_the_attacker_is_refused_not_switched(logi
     T = m.state.duel.pair.T  # seat 0 attacks: its segments are the rows
     assert logic.offers.switch("front_headlock", "double_underhook", T) is None
     assert logic.offers.switch("front_headlock", "arm_drag", T) is None
+
+
+@pytest.mark.parametrize("move", ["rear_choke", "front_bear_hug"])
+def test_the_lock_timer_runs_only_while_the_snapshot_progress_is_at_the_lock_threshold(default_rules, move):
+    """Attacker bot vs idle bot (rear choke: its progress wobbles around 0.9 when the bot launches it
+    from where it walked to; front bear hug: it locks): every snapshot with the lock timer running
+    shows progress ≥ lock_progress, and a lock comes only after lock_hold_s of such snapshots."""
+    m = HeadlessMatch(default_rules)
+    m.start()
+    protocol = Protocol(RULES, default_rules.skeleton.n_segments, tuple(default_rules.moves))
+    brains = {0: make_brain("attacker", 0, default_rules.welcome(m.state, 0, None, m.now), prefer=move),
+              1: make_brain("idle", 1, default_rules.welcome(m.state, 1, None, m.now))}
+    m.run(int(40 * RULES.tick_hz), until=lambda s: s.phase is Phase.ROUND_OVER,
+          each=lambda s: bot_intents(m, brains, protocol))
+    snaps = [o.payload for o in m.sent if o.kind == "snapshot" and o.to == "spectators"]
+    timed = [s for s in snaps if s["lock"]]
+    assert timed, "the attack never reached the designed state"
+    assert all(s["progress"] >= RULES.lock_progress for s in timed), \
+        sorted(s["progress"] for s in timed)[:5]
+    for lock in m.events("lock"):
+        before = [s for s in snaps if lock["tick"] - RULES.lock_hold_s * RULES.tick_hz <= s["tick"] < lock["tick"]]
+        assert before and all(s["progress"] >= RULES.lock_progress for s in before)

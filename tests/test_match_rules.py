@@ -62,20 +62,20 @@ def test_holding_the_designed_state_for_lock_hold_s_is_a_lock():
     assert all(v is None for v in verdicts[:first])
 
 
-def test_dropping_below_the_release_progress_restarts_the_lock_timer():
+def test_dropping_below_the_lock_progress_restarts_the_lock_timer():
     clock = AttackClock(0.0)
     feed(clock, [0.95] * 10)  # held 0.9 s
     assert clock.held_for(1.0) > 0
-    feed(clock, [0.8], start=1.0)
+    feed(clock, [0.89], start=1.0)  # one tick just below lock_progress: the timer restarts
     assert clock.lock_since is None
-    feed(clock, [0.87], start=1.1)  # between release and lock: still not timing
-    assert clock.lock_since is None
+    feed(clock, [0.9], start=1.1)
+    assert clock.lock_since == pytest.approx(1.2)
 
 
-def test_wobbling_inside_the_hysteresis_keeps_the_lock_timer():
+def test_wobbling_across_the_lock_progress_never_locks():
     clock = AttackClock(0.0)
     verdicts = feed(clock, [0.95, 0.87, 0.95, 0.88] * 10)
-    assert Verdict.LOCK in verdicts
+    assert Verdict.LOCK not in verdicts
 
 
 def test_an_attack_under_way_that_falls_back_to_untangled_is_escaped():

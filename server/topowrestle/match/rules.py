@@ -1,7 +1,8 @@
 """The scoring rules, as pure functions of numbers (no bodies, no FSM): lock, escape, round, match.
 
-* **Lock**: the attack's progress reaches ``lock_progress`` (the hold's designed state) and stays above
-  ``lock_release_progress`` for ``lock_hold_s`` seconds → the attacker scores the round.
+* **Lock**: the attack's progress (the FSM's, the very number snapshots carry) stays at or above
+  ``lock_progress`` (the hold's designed state) for ``lock_hold_s`` seconds → the attacker scores the
+  round. One threshold: a tick below it restarts the timer, so every tick timed shows ≥ ``lock_progress``.
 * **Escape**: an attack under way (its peak progress reached ``engaged_progress``) falls back to
   ``escape_progress`` or below — the bodies are untangled again — or the Duel reports "escaped"; an
   attack whose progress has not risen (by ``STALL_EPSILON``) for ``attack_stall_s`` while short of the
@@ -61,11 +62,10 @@ class AttackClock:
         if self.lock_since is None and progress < settings.lock_progress and \
                 now - self.rose_at >= settings.attack_stall_s:
             return Verdict.ESCAPE_STALLED
-        if progress >= settings.lock_progress:
-            if self.lock_since is None:
-                self.lock_since = now
-        elif progress < settings.lock_release_progress:
+        if progress < settings.lock_progress:
             self.lock_since = None
+        elif self.lock_since is None:
+            self.lock_since = now
         if self.lock_since is not None and now - self.lock_since >= settings.lock_hold_s:
             return Verdict.LOCK
         return None

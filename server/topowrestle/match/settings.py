@@ -112,8 +112,6 @@ class Settings:
     points_to_win: int = _setting(2, "locks that win the match", 1, 100)
     max_rounds: int = _setting(3, "rounds after which the higher score wins (equal: draw)", 1, 100)
     lock_progress: float = _setting(0.9, "attack progress (0..1) counted as the hold's designed state", 0.1, 1.0)
-    lock_release_progress: float = _setting(0.85, "progress below which a hold being timed is released "
-                                                  "(hysteresis below lock_progress)", 0.0, 1.0)
     lock_hold_s: float = _setting(3.0, "how long the designed state must be held to score a lock", 0.0, 3600.0)
     engaged_progress: float = _setting(ENGAGED_PROGRESS, "progress from which an attack counts as under way", 0.0, 1.0)
     escape_progress: float = _setting(ESCAPE_PROGRESS, "an attack under way that falls back below this is escaped",
@@ -168,8 +166,8 @@ class Settings:
             raise SettingsError("max_message_bytes must not exceed max_frame_bytes")
         if self.empty_match_ttl_s <= self.seat_hold_s:
             raise SettingsError("empty_match_ttl_s must exceed seat_hold_s (a held seat keeps its match)")
-        if not self.escape_progress < self.engaged_progress <= self.lock_release_progress <= self.lock_progress:
-            raise SettingsError("need escape_progress < engaged_progress ≤ lock_release_progress ≤ lock_progress")
+        if not self.escape_progress < self.engaged_progress <= self.lock_progress:
+            raise SettingsError("need escape_progress < engaged_progress ≤ lock_progress")
 
     @property
     def dt(self) -> float:
