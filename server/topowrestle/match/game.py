@@ -248,12 +248,12 @@ class MatchLogic:
         if seat is None:
             raise JoinError(ErrorCode.BAD_TOKEN, "this seat token is unknown, expired or forfeited")
         s = state.seats[seat]
-        was_away = s.away_since is not None
         s.connected, s.away_since = True, None
         state.last_connected = now
         out = TickOutput()
-        if was_away:
-            out.event(state, "player_back", seat=seat)
+        # Also when the seat was still connected (resumed over an open connection, which is closed as
+        # replaced): every resume is announced, so the others know the seat changed hands.
+        out.event(state, "player_back", seat=seat)
         return JoinResult(seat, None, self.welcome(state, seat, None, now), out.messages)
 
     def drop(self, state: MatchState, seat: int | None, now: float) -> list[Outgoing]:

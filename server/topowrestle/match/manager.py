@@ -130,9 +130,11 @@ class MatchManager:
         return runner
 
     def open_matches(self) -> list[dict]:
-        """Summaries of matches with a free seat that are waiting (or over, awaiting a rematch)."""
+        """Summaries of matches with a free seat that are waiting (or over, awaiting a rematch), each with
+        its ``loop`` figures as in ``MatchRunner.status``."""
         now = time.monotonic()
-        summaries = (self.logic.summary(r.state, now) for r in self.matches.values() if not r.state.disposed)
+        summaries = ({**self.logic.summary(r.state, now), "loop": r.stats.summary().as_dict()}
+                     for r in self.matches.values() if not r.state.disposed)
         return [s for s in summaries if s["open"]]
 
     async def dispose(self, match_id: str, message: str) -> None:
