@@ -225,21 +225,37 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     return app
 
 
-class TransportInScope(WebSocketsSansIOProtocol):
-    """uvicorn's websocket protocol, handing its asyncio transport to the app in the connection's scope
-    (``scope[TRANSPORT_KEY]``): the writer measures on it whether the peer still takes what is sent."""
+class WebSocketProtocol(WebSocketsSansIOProtocol):
+    """uvicorn's websocket protocol with two changes:
+
+    * it hands its asyncio transport to the app in the connection's scope (``scope[TRANSPORT_KEY]``):
+      the writer measures on it whether the peer still takes what is sent (``SendProgress``);
+    * a text message that is not UTF-8 closes with 1007 (RFC 6455 §8.1) quietly — uvicorn's own logs a
+      traceback each time, which lets any client flood the log.
+    """
 
     def handle_connect(self, event) -> None:
         super().handle_connect(event)
         if getattr(self, "scope", None) is not None:  # (no scope: the handshake was refused)
             self.scope[TRANSPORT_KEY] = self.transport
 
+    def send_receive_event_to_app(self) -> None:
+        if self.curr_msg_data_type == "text" and not self.close_sent:
+            try:
+                b"".join(self.frames).decode()
+            except UnicodeDecodeError:
+                self.frames = []
+                self.conn.send_close(1007, "invalid UTF-8")
+                self.handle_parser_exception()
+                return
+        super().send_receive_event_to_app()
+
 
 def uvicorn_config(app: FastAPI, settings: Settings, host: str, port: int, **extra):
     """uvicorn configured from ``settings``: frame-size cap, keepalive, no compression (binary poses)."""
     import uvicorn
 
-    return uvicorn.Config(app, host=host, port=port, ws=TransportInScope, ws_max_size=settings.max_frame_bytes,
+    return uvicorn.Config(app, host=host, port=port, ws=WebSocketProtocol, ws_max_size=settings.max_frame_bytes,
                           ws_ping_interval=settings.keepalive_interval_s, ws_ping_timeout=settings.keepalive_timeout_s,
                           ws_per_message_deflate=False, lifespan="on", **extra)
 

@@ -70,7 +70,7 @@ async def serve_capped(ws: WebSocket, game: GameServer, count: str, limit: int, 
         setattr(game, count, getattr(game, count) - 1)
 
 
-#: Where the websocket protocol (``topowrestle.net.app.TransportInScope``) puts its asyncio transport.
+#: Where the websocket protocol (``topowrestle.net.app.WebSocketProtocol``) puts its asyncio transport.
 TRANSPORT_KEY = "topowrestle.transport"
 
 
