@@ -24,7 +24,6 @@ import sys
 from typing import Literal
 
 from fastapi import FastAPI, HTTPException, Request, WebSocket
-from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
@@ -65,26 +64,29 @@ ECHO_DEPTH = 8
 
 
 def json_safe(value: object, depth: int = 0) -> object:
-    """``value`` (decoded JSON) with what strict JSON cannot carry made printable: NaN and ±Infinity
-    (also 1e400, which parses as Infinity) as their names, lone surrogates in strings and keys escaped
-    (``\\ud800``), containers deeper than ``ECHO_DEPTH`` as ``"…"``."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return repr(value)
-    if isinstance(value, str):
-        return value.encode("utf-8", "backslashreplace").decode("utf-8")
+    """``value`` (validation errors: decoded JSON, raw bytes, exceptions in ``ctx``) as strict JSON can
+    carry it: NaN and ±Infinity (also 1e400, which parses as Infinity) as their names, bytes decoded
+    and lone surrogates escaped (``\\ud800``, ``\\x80``), other objects as their text, containers
+    deeper than ``ECHO_DEPTH`` as ``"…"``."""
+    if value is None or isinstance(value, bool | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, bytes | bytearray):
+        value = bytes(value).decode("utf-8", "backslashreplace")
     if isinstance(value, dict | list | tuple):
         if depth >= ECHO_DEPTH:
             return "…"
         if isinstance(value, dict):
             return {str(json_safe(k, depth)): json_safe(v, depth + 1) for k, v in value.items()}
         return [json_safe(v, depth + 1) for v in value]
-    return value
+    return str(value).encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
     """FastAPI's 422 ``{"detail": [errors]}``, made JSON-safe: the default handler fails (a 500) echoing
-    an input that holds NaN, Infinity or a lone surrogate."""
-    return JSONResponse({"detail": json_safe(jsonable_encoder(exc.errors()))}, status_code=422)
+    an input that holds NaN, Infinity, a lone surrogate or bytes that are not UTF-8."""
+    return JSONResponse({"detail": json_safe(exc.errors())}, status_code=422)
 
 
 class BodyLimit:
