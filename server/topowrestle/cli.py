@@ -45,7 +45,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from topowrestle.benchmarks import run_all
 
-    run_all(quick=args.quick, only=args.only)
+    run_all(quick=args.quick, only=args.only, minutes=args.minutes)
     return 0
 
 
@@ -165,7 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
-    bench.add_argument("--only", action="append", metavar="NAME", help="run only the named benchmark(s)")
+    bench.add_argument("--only", action="append", metavar="NAME",
+                       help="run only the named benchmark(s); the soak runs only when named (--only soak)")
+    bench.add_argument("--minutes", type=float, metavar="N",
+                       help="how long the soak runs (default 3, --quick 1, at most 10)")
     bench.set_defaults(func=_cmd_bench)
 
     # Layers that own their own subcommands register them here (each module: ``register(sub)``).

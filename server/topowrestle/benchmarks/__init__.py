@@ -14,7 +14,9 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Benchmark modules, in report order. Each has ``run(quick: bool) -> list[Row]``.
-MODULES = ("topology", "control", "fsm", "server")
+MODULES = ("topology", "control", "fsm", "server", "soak")
+#: Run only when named (``--only soak``): minutes long, and heavy on a shared machine.
+OPT_IN = ("soak",)
 
 
 @dataclass(frozen=True)
@@ -39,14 +41,15 @@ def time_calls(fn: Callable[[], object], repeats: int, warmup: int = 20) -> tupl
     return float(np.median(samples) * 1e3), float(np.percentile(samples, 99) * 1e3)
 
 
-def run_all(quick: bool = False, only: list[str] | None = None) -> list[Row]:
-    """Run the benchmarks (all, or the named modules) and print one combined report."""
+def run_all(quick: bool = False, only: list[str] | None = None, minutes: float | None = None) -> list[Row]:
+    """Run the benchmarks (all but the opt-in ones, or the named modules) and print one combined report;
+    ``minutes``: how long the soak runs."""
     print(f"topowrestle benchmarks — {platform.python_implementation()} {platform.python_version()}, "
           f"numpy {np.__version__}, {os.cpu_count()} CPUs, OPENBLAS_NUM_THREADS="
           f"{os.environ.get('OPENBLAS_NUM_THREADS', 'unset')}{' (quick)' if quick else ''}\n")
     rows: list[Row] = []
     for name in MODULES:
-        if only and name not in only:
+        if (only and name not in only) or (not only and name in OPT_IN):
             continue
         try:
             module = importlib.import_module(f"topowrestle.benchmarks.{name}")
@@ -55,7 +58,7 @@ def run_all(quick: bool = False, only: list[str] | None = None) -> list[Row]:
                 raise
             continue  # that part of the game has no benchmark yet
         print(f"== {name}")
-        rows.extend(module.run(quick))
+        rows.extend(module.run(quick, minutes=minutes) if name == "soak" else module.run(quick))
         print()
     print("| benchmark | median (ms) | p99 (ms) | note |")
     print("|---|---|---|---|")
