@@ -118,6 +118,10 @@ class MatchManager:
         return self.matches.get(match_id)
 
     def remember_token(self, token: str, match_id: str) -> None:
+        runner = self.matches.get(match_id)
+        if runner is not None:  # forget the match's tokens no seat holds any more (left, forfeited)
+            held = {s.token_hash for s in runner.state.seats}
+            self._tokens = {k: v for k, v in self._tokens.items() if v != match_id or k in held}
         self._tokens[token_hash(token)] = match_id
 
     def find_by_token(self, token: str) -> MatchRunner | None:
