@@ -1,5 +1,6 @@
 """Message validation (``Protocol.decode``) on the edge cases a hostile client tries: display names with
-invisible format characters, msgpack's timestamp extension; and a live join refused for such a name."""
+invisible format characters, msgpack's timestamp extension (a live join with such a name:
+tests/test_hardening_ws.py)."""
 
 import sys
 import unicodedata
@@ -9,7 +10,6 @@ import pytest
 
 from topowrestle.match.errors import ErrorCode, ProtocolError
 from topowrestle.match.settings import Settings
-from topowrestle.net.live import LiveServer
 from topowrestle.net.protocol import NAME_PATTERN, Protocol
 from topowrestle.net.server import GameServer
 
@@ -58,13 +58,3 @@ def test_the_timestamp_extension_is_malformed_like_every_extension(protocol, val
     assert code_of(protocol, data) is ErrorCode.MALFORMED
     other_ext = msgpack.packb({"type": "walk", "forward": msgpack.ExtType(5, b"x"), "left": 0.0, "turn": 0.0})
     assert code_of(protocol, other_ext) is ErrorCode.MALFORMED
-
-
-async def test_a_live_join_with_a_bidi_override_in_the_name_is_refused():
-    from topowrestle.bots import GameClient, ServerRefused
-
-    with LiveServer() as server:
-        mid = server.create_match()["id"]
-        with pytest.raises(ServerRefused) as refused:
-            await GameClient.join(server.ws_url, mid, name="admin\u202e")
-        assert refused.value.code == "bad_field"

@@ -82,23 +82,22 @@ def test_a_counter_only_move_picked_by_the_attacker_is_refused_not_switched(logi
     assert logic.offers.switch("front_headlock", "arm_drag", T) is None
 
 
-@pytest.mark.parametrize("move", ["rear_choke", "front_bear_hug"])
-def test_the_lock_timer_runs_only_while_the_snapshot_progress_is_at_the_lock_threshold(default_rules, move):
-    """Attacker bot vs idle bot (rear choke: its progress wobbles around 0.9 when the bot launches it
-    from where it walked to; front bear hug: it locks): every snapshot with the lock timer running
-    shows progress ≥ lock_progress, and a lock comes only after lock_hold_s of such snapshots."""
-    m = HeadlessMatch(default_rules)
-    m.start()
+@pytest.mark.parametrize(("move", "react"), [("front_headlock", 0.6), ("rear_bear_hug", 0.9)])
+def test_the_lock_timer_runs_only_while_the_snapshot_progress_is_at_the_lock_threshold(default_rules, move, react):
+    """An attack launched from its start placement against the escaper bot, which starts kneeling out
+    once progress reaches ``react``: the attack wobbles just under the designed state. Every snapshot
+    with the lock timer running shows progress ≥ lock_progress, and a lock comes only after
+    lock_hold_s of such snapshots (before issue 16 a hysteresis kept timing at 0.87 and scored)."""
+    m = attacking(default_rules, move)
     protocol = Protocol(RULES, default_rules.skeleton.n_segments, tuple(default_rules.moves))
-    brains = {0: make_brain("attacker", 0, default_rules.welcome(m.state, 0, None, m.now), prefer=move),
-              1: make_brain("idle", 1, default_rules.welcome(m.state, 1, None, m.now))}
-    m.run(int(40 * RULES.tick_hz), until=lambda s: s.phase is Phase.ROUND_OVER,
-          each=lambda s: bot_intents(m, brains, protocol))
+    escaper = make_brain("escaper", 1, default_rules.welcome(m.state, 1, None, m.now), react_progress=react)
+    m.run(int(12 * RULES.tick_hz), until=lambda s: s.phase is not Phase.ATTACK,
+          each=lambda s: bot_intents(m, {1: escaper}, protocol))
+    assert m.events("lock") or m.events("escape"), "the attack neither locked nor was escaped"
     snaps = [o.payload for o in m.sent if o.kind == "snapshot" and o.to == "spectators"]
     timed = [s for s in snaps if s["lock"]]
     assert timed, "the attack never reached the designed state"
-    assert all(s["progress"] >= RULES.lock_progress for s in timed), \
-        sorted(s["progress"] for s in timed)[:5]
+    assert all(s["progress"] >= RULES.lock_progress for s in timed), sorted(s["progress"] for s in timed)[:5]
     for lock in m.events("lock"):
         before = [s for s in snaps if lock["tick"] - RULES.lock_hold_s * RULES.tick_hz <= s["tick"] < lock["tick"]]
         assert before and all(s["progress"] >= RULES.lock_progress for s in before)

@@ -1,6 +1,7 @@
 """Websocket hardening against a real server: bursts within the rate budget are served in full, floods
 still get their errors and the abuse close, and a connection that is dropped is really gone (its seat
-reported away, its spectator place freed) — never left half-alive."""
+reported away, its spectator place freed) — never left half-alive. Also what shared/protocol.md promises
+a client writer: player_back on every resume, loop figures in the open-match listing, names refused."""
 
 import asyncio
 import time
@@ -11,7 +12,7 @@ from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 import rawws
-from topowrestle.bots import GameClient
+from topowrestle.bots import GameClient, ServerRefused
 from topowrestle.net.live import LiveServer
 
 LIMITS = {"empty_match_ttl_s": 30, "countdown_s": 0.5, "seat_hold_s": 20, "max_spectators": 2,
@@ -119,3 +120,31 @@ async def test_a_player_that_stops_reading_is_dropped_within_seconds_and_reporte
     assert server.status(mid)["players"][1]["taken"]  # held for a resume
     sock.close()
     await other.close()
+
+
+# ---------------------------------------------------------------- what protocol.md promises a client writer
+async def test_resuming_over_an_open_connection_announces_player_back(server):
+    mid = server.create_match()["id"]
+    watcher = await GameClient.join(server.ws_url, mid, seat=0)
+    first = await GameClient.join(server.ws_url, mid, seat=1)
+    second = await GameClient.resume(server.ws_url, first.token)
+    back = await watcher.next_matching(lambda m: m["type"] == "event" and m["kind"] in ("player_back",
+                                                                                         "player_away"), timeout=15)
+    assert (back["kind"], back["seat"]) == ("player_back", 1)
+    assert second.seat == 1
+    await second.close()
+    await watcher.close()
+    await first.close()
+
+
+def test_open_matches_carry_their_loop_figures(server):
+    mid = server.create_match()["id"]
+    entries = {m["id"]: m for m in server.get("/api/matches")["matches"]}
+    assert set(entries[mid]["loop"]) == set(server.status(mid)["loop"])
+
+
+async def test_a_join_with_a_bidi_override_in_the_name_is_refused(server):
+    mid = server.create_match()["id"]
+    with pytest.raises(ServerRefused) as refused:
+        await GameClient.join(server.ws_url, mid, name="admin\u202e")
+    assert refused.value.code == "bad_field"

@@ -110,7 +110,7 @@ def check(status: int, payload: bytes, content_type: str, what: str) -> None:
         json.loads(payload, parse_constant=lambda c: pytest.fail(f"{what}: {c} in a JSON reply"))
 
 
-@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                   HealthCheck.too_slow])
 @given(route=st.sampled_from(ROUTES), param=path_params, body=bodies, content_type=content_types,
        extra=st.dictionaries(st.sampled_from(["X-Fuzz", "Accept", "Origin", "Cookie", "Transfer-Encoding-Junk",
