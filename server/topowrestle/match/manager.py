@@ -119,6 +119,10 @@ class MatchManager:
         return self.matches.get(match_id)
 
     def remember_token(self, token: str, match_id: str) -> None:
+        runner = self.matches.get(match_id)
+        if runner is not None:  # forget the match's tokens no seat holds any more (left, forfeited)
+            held = {s.token_hash for s in runner.state.seats}
+            self._tokens = {k: v for k, v in self._tokens.items() if v != match_id or k in held}
         self._tokens[token_hash(token)] = match_id
 
     def find_by_token(self, token: str) -> MatchRunner | None:
@@ -131,9 +135,11 @@ class MatchManager:
         return runner
 
     def open_matches(self) -> list[dict]:
-        """Summaries of matches with a free seat that are waiting (or over, awaiting a rematch)."""
+        """Summaries of matches with a free seat that are waiting (or over, awaiting a rematch), each with
+        its ``loop`` figures as in ``MatchRunner.status``."""
         now = time.monotonic()
-        summaries = (self.logic.summary(r.state, now) for r in self.matches.values() if not r.state.disposed)
+        summaries = ({**self.logic.summary(r.state, now), "loop": r.stats.summary().as_dict()}
+                     for r in self.matches.values() if not r.state.disposed)
         return [s for s in summaries if s["open"]]
 
     async def dispose(self, match_id: str, message: str) -> None:

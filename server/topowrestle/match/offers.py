@@ -104,12 +104,17 @@ class Offers:
         """Where the attack ``move`` stands (``T_ad`` attacker × defender): one ``Fsm.where`` query.
 
         Switches follow the attack's own path (the global nearest node also counts a limb's incidental
-        contacts, so it can sit on another move's path while this attack is half-formed); counters are
-        those of the located node."""
+        contacts, so it can sit on another move's path while this attack is half-formed), never to a
+        counter-only move (launched by the defender only, protocol.md §5 `counter`); counters are those
+        of the located node."""
         where = self._fsm.where(move, T_ad, self._relation(self.skeleton, q_a, q_d))
-        return AttackView(where.location.node, where.progress, where.tangles, where.switches, where.counters)
+        switches = tuple(m for m in where.switches if not self.is_counter(m))
+        return AttackView(where.location.node, where.progress, where.tangles, switches, where.counters)
 
     def switch(self, from_move: str, to_move: str, T_ad: np.ndarray) -> tuple[Tangle, ...] | None:
-        """Tangles kept when switching mid-way, or None when the FSM has no such switch from here."""
+        """Tangles kept when switching mid-way, or None when the FSM has no such switch from here (or
+        ``to_move`` is counter-only: never a switch)."""
+        if self.is_counter(to_move):
+            return None
         kept = self._fsm.switch(from_move, to_move, T_ad)
         return None if kept is None else tuple(kept)

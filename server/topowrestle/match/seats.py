@@ -66,16 +66,17 @@ def find_seat(state: MatchState, token: str) -> int | None:
 
 
 def resume(state: MatchState, token: str, now: float, out: TickOutput) -> int:
-    """Restore the seat ``token`` holds (announcing ``player_back`` if it was away). Raises BAD_TOKEN."""
+    """Restore the seat ``token`` holds and announce ``player_back``. Raises BAD_TOKEN.
+
+    Announced also when the seat was still connected (resumed over an open connection, which is closed
+    as replaced): every resume is announced, so the others know the seat changed hands."""
     seat = find_seat(state, token) if not state.disposed else None
     if seat is None:
         raise JoinError(ErrorCode.BAD_TOKEN, "this seat token is unknown, expired or forfeited")
     s = state.seats[seat]
-    was_away = s.away_since is not None
     s.connected, s.away_since = True, None
     state.last_connected = now
-    if was_away:
-        out.event(state, "player_back", seat=seat)
+    out.event(state, "player_back", seat=seat)
     return seat
 
 

@@ -18,20 +18,24 @@ This layer validates and forwards; rules live in ``topowrestle.match``.
 from __future__ import annotations
 
 import contextlib
+import math
 import socket
 import sys
 
 from fastapi import FastAPI, HTTPException, Request, WebSocket
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
+from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
 
 from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BotKind
+from topowrestle.editor.library import MAX_BODY_BYTES
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.settings import Settings
-from topowrestle.net.base import serve_capped
+from topowrestle.net.base import TRANSPORT_KEY, serve_capped
 from topowrestle.net.editor_routes import add_editor_routes
 from topowrestle.net.protocol import MATCH_ID_PATTERN
 from topowrestle.net.server import GameServer
@@ -45,7 +49,7 @@ WS_PATH = "/ws"
 class CreateMatch(BaseModel):
     """Body of ``POST /api/matches`` (all optional)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # strict: bot_seat "1", true or 1.0 is a 422
     bot: BotKind | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
     bot_move: str | None = Field(None, max_length=48,
@@ -53,6 +57,71 @@ class CreateMatch(BaseModel):
                                              "made in the posture editor); 422 unknown_move otherwise")
     id: str | None = Field(None, pattern=MATCH_ID_PATTERN.pattern,
                            description="a chosen match id (e.g. a fixed demo match); 409 if it is taken")
+
+
+#: How deep ``json_safe`` copies an echoed input; deeper containers are elided (a body may nest far).
+ECHO_DEPTH = 8
+
+
+def json_safe(value: object, depth: int = 0) -> object:
+    """``value`` (validation errors: decoded JSON, raw bytes, exceptions in ``ctx``) as strict JSON can
+    carry it: NaN and ±Infinity (also 1e400, which parses as Infinity) as their names, bytes decoded
+    and lone surrogates escaped (``\\ud800``, ``\\x80``), other objects as their text, containers
+    deeper than ``ECHO_DEPTH`` as ``"…"``."""
+    if value is None or isinstance(value, bool | int):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else repr(value)
+    if isinstance(value, bytes | bytearray):
+        value = bytes(value).decode("utf-8", "backslashreplace")
+    if isinstance(value, dict | list | tuple):
+        if depth >= ECHO_DEPTH:
+            return "…"
+        if isinstance(value, dict):
+            return {str(json_safe(k, depth)): json_safe(v, depth + 1) for k, v in value.items()}
+        return [json_safe(v, depth + 1) for v in value]
+    return str(value).encode("utf-8", "backslashreplace").decode("utf-8")
+
+
+async def invalid_request(_request: Request, exc: Exception) -> JSONResponse:
+    """FastAPI's 422 ``{"detail": [errors]}``, made JSON-safe: the default handler fails (a 500) echoing
+    an input that holds NaN, Infinity, a lone surrogate or bytes that are not UTF-8. Registered for
+    ``RequestValidationError`` only (Starlette's handler type names the base class)."""
+    assert isinstance(exc, RequestValidationError)
+    return JSONResponse({"detail": json_safe(exc.errors())}, status_code=422)
+
+
+class BodyLimit:
+    """ASGI middleware: an HTTP request body above ``limit`` bytes is a 413 ``too_large`` — told by its
+    Content-Length before anything is read, or (chunked) as soon as the bytes received pass the limit."""
+
+    def __init__(self, app, limit: int = MAX_BODY_BYTES) -> None:
+        self.app, self.limit = app, limit
+
+    def _too_large(self) -> HTTPException:
+        return HTTPException(413, detail={"code": "too_large",
+                                          "message": f"a request body is at most {self.limit} bytes"})
+
+    async def __call__(self, scope, receive, send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        length = dict(scope["headers"]).get(b"content-length", b"0")
+        if not length.isdigit() or int(length) > self.limit:
+            refusal = self._too_large()
+            await JSONResponse({"detail": refusal.detail}, refusal.status_code)(scope, receive, send)
+            return
+        received = 0
+
+        async def counted():
+            nonlocal received
+            message = await receive()
+            received += len(message.get("body", b""))
+            if received > self.limit:
+                raise self._too_large()  # FastAPI passes an HTTPException raised while it reads the body on
+            return message
+
+        await self.app(scope, counted, send)
 
 
 def _links(match_id: str, seats: tuple[int, ...]) -> dict[str, str]:
@@ -84,6 +153,8 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     app = FastAPI(title="topowrestle", version=__version__, docs_url="/api/docs", openapi_url="/api/openapi.json",
                   lifespan=lifespan)
     app.state.game = game
+    app.add_exception_handler(RequestValidationError, invalid_request)
+    app.add_middleware(BodyLimit)
     skeleton_spec = game.logic.skeleton.spec
 
     @app.get("/healthz")
@@ -159,11 +230,37 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
     return app
 
 
+class WebSocketProtocol(WebSocketsSansIOProtocol):
+    """uvicorn's websocket protocol with two changes:
+
+    * it hands its asyncio transport to the app in the connection's scope (``scope[TRANSPORT_KEY]``):
+      the writer measures on it whether the peer still takes what is sent (``SendProgress``);
+    * a text message that is not UTF-8 closes with 1007 (RFC 6455 §8.1) quietly — uvicorn's own logs a
+      traceback each time, which lets any client flood the log.
+    """
+
+    def handle_connect(self, event) -> None:
+        super().handle_connect(event)
+        if getattr(self, "scope", None) is not None:  # (no scope: the handshake was refused)
+            self.scope[TRANSPORT_KEY] = self.transport  # type: ignore[literal-required]  # (our own key)
+
+    def send_receive_event_to_app(self) -> None:
+        if self.curr_msg_data_type == "text" and not self.close_sent:
+            try:
+                b"".join(self.frames).decode()
+            except UnicodeDecodeError:
+                self.frames = []
+                self.conn.send_close(1007, "invalid UTF-8")
+                self.handle_parser_exception()
+                return
+        super().send_receive_event_to_app()
+
+
 def uvicorn_config(app: FastAPI, settings: Settings, host: str, port: int, **extra):
     """uvicorn configured from ``settings``: frame-size cap, keepalive, no compression (binary poses)."""
     import uvicorn
 
-    return uvicorn.Config(app, host=host, port=port, ws="websockets-sansio", ws_max_size=settings.max_frame_bytes,
+    return uvicorn.Config(app, host=host, port=port, ws=WebSocketProtocol, ws_max_size=settings.max_frame_bytes,
                           ws_ping_interval=settings.keepalive_interval_s, ws_ping_timeout=settings.keepalive_timeout_s,
                           ws_per_message_deflate=False, lifespan="on", **extra)
 

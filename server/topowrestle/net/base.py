@@ -8,9 +8,14 @@ spent the connection is closed with 1008 (``ErrorCode.ABUSE``). A subclass says 
 message does (``handle``), how long the reader waits for the next one (``receive_timeout``) and what
 a violation costs before the client is trusted (``on_violation``).
 
-The writer drains the outbox; a send that stays blocked for ``send_stall_s`` (the client stopped
-reading) or an outbox that overflows drops the client at once (``drop``): the session ends and a
-close frame (4013) is tried without waiting on the client for long.
+The writer drains the outbox; a peer that takes nothing of what was written for ``send_stall_s``
+(``SendProgress``: bytes written and not acknowledged by its TCP — the client stopped reading), a send
+blocked that long, replies the reader cannot queue for that long (back-pressure: the reader waits for
+``Outbox.room`` before it reads the next message, so a burst of pings cannot overflow the outbox) or
+match events that overflow the outbox drop the client at once (``drop``): the session ends and a close
+frame (4013) is tried without waiting on the client for long. Timeouts use ``asyncio.timeout``, not
+``asyncio.wait_for``: on Python 3.11 ``wait_for`` swallows a cancel that arrives as its (instant)
+await completes, and a task of a dropped session would live on, half-alive.
 
 Sessions see the server only through what they are given (settings, metrics, a protocol): nothing
 here imports the server object.
@@ -20,7 +25,10 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import fcntl
 import logging
+import struct
+import termios
 import time
 from collections.abc import Awaitable, Callable, Coroutine
 from dataclasses import dataclass
@@ -78,24 +86,74 @@ async def serve_capped(ws: WebSocket, slots: Slots, metrics: Metrics, refusal: s
         slots.release()
 
 
+#: Where the websocket protocol (``topowrestle.net.app.WebSocketProtocol``) puts its asyncio transport.
+TRANSPORT_KEY = "topowrestle.transport"
+
+
+class SendProgress:
+    """Whether the peer is still taking what was written to it.
+
+    Pending bytes are those written and not yet acknowledged by the peer's TCP: asyncio's write buffer
+    plus the kernel's send queue (``TIOCOUTQ``, Linux; elsewhere the write buffer only). A peer that
+    reads leaves nothing pending, or less than after the previous write; one that stopped reading
+    leaves them growing once its receive buffer is full. ``stalled()`` — called before each write —
+    is true after ``stall_s`` seconds without such progress.
+    """
+
+    def __init__(self, transport: asyncio.WriteTransport | None, stall_s: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.transport, self.stall_s, self._clock = transport, stall_s, clock
+        sock = transport.get_extra_info("socket") if transport is not None else None
+        self._fd = sock.fileno() if sock is not None and hasattr(termios, "TIOCOUTQ") else None
+        self._after_write = 0
+        self._since = clock()
+
+    def pending(self) -> int:
+        """Bytes written to the peer and not yet acknowledged (0 without a transport)."""
+        if self.transport is None or self.transport.is_closing():
+            return 0
+        queued = self.transport.get_write_buffer_size()
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                queued += struct.unpack("i", fcntl.ioctl(self._fd, termios.TIOCOUTQ, b"\0\0\0\0"))[0]
+        return queued
+
+    def stalled(self) -> bool:
+        now, pending = self._clock(), self.pending()
+        if pending == 0 or pending < self._after_write:
+            self._since = now
+        return now - self._since >= self.stall_s
+
+    def written(self) -> None:
+        self._after_write = self.pending()
+
+
 async def write_outbox(ws: WebSocket, outbox: Outbox, settings: Settings, metrics: Metrics,
                        drop: Callable[[str], None]) -> None:
     """A connection's writer: drain ``outbox`` into ``ws`` until its close request (sent, then done) or
-    the connection fails. A send blocked for ``send_stall_s`` calls ``drop("too_slow")`` and stops."""
+    the connection fails. A peer that takes nothing of what was written for ``send_stall_s``
+    (``SendProgress``), or a send blocked that long, calls ``drop("too_slow")`` and stops."""
+    progress = SendProgress(ws.scope.get(TRANSPORT_KEY), settings.send_stall_s)
     while True:
         item = await outbox.get()
         if isinstance(item, CloseRequest):
             with contextlib.suppress(Exception):
-                await asyncio.wait_for(ws.close(item.code, item.reason), settings.close_timeout_s)
+                async with asyncio.timeout(settings.close_timeout_s):
+                    await ws.close(item.code, item.reason)
+            return
+        if progress.stalled():
+            drop("too_slow")
             return
         kind, data = item
         try:
-            await asyncio.wait_for(ws.send_bytes(data), settings.send_stall_s)
+            async with asyncio.timeout(settings.send_stall_s):
+                await ws.send_bytes(data)
         except TimeoutError:
             drop("too_slow")
             return
         except Exception:  # any failure to write means the connection is gone
             return
+        progress.written()
         metrics.messages_out.inc(kind)
 
 
@@ -170,8 +228,8 @@ class SocketSession:
             if self._abort.is_set():
                 # Dropped for not reading: try a close frame, but never wait on this client for long.
                 with contextlib.suppress(Exception):
-                    await asyncio.wait_for(self.ws.close(int(CloseCode.TOO_SLOW), ErrorCode.TOO_SLOW.value),
-                                           self.settings.close_timeout_s)
+                    async with asyncio.timeout(self.settings.close_timeout_s):
+                        await self.ws.close(int(CloseCode.TOO_SLOW), ErrorCode.TOO_SLOW.value)
 
     def drop(self, reason: str) -> None:
         """Stop serving this client now, without waiting for it (it is not reading)."""
@@ -181,13 +239,20 @@ class SocketSession:
 
     async def _read(self) -> None:
         while True:
+            try:  # back-pressure: replies to this client wait for it to read them (up to send_stall_s)
+                async with asyncio.timeout(self.settings.send_stall_s):
+                    await self.outbox.room()
+            except TimeoutError:
+                self.drop("too_slow")
+                return
             timeout = None if self.outbox.closing else self.receive_timeout()
             if timeout is None:
                 message = await self.ws.receive()
             else:
                 seconds, on_timeout = timeout
                 try:
-                    message = await asyncio.wait_for(self.ws.receive(), seconds)
+                    async with asyncio.timeout(seconds):
+                        message = await self.ws.receive()
                 except TimeoutError:
                     on_timeout()
                     continue
