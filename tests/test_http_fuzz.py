@@ -16,7 +16,8 @@ from topowrestle.net.live import LiveServer
 pytestmark = [pytest.mark.process, pytest.mark.slow]
 
 #: (method, path template) of every HTTP route; {param} parts are fuzzed.
-ROUTES = [("GET", "/healthz"), ("GET", "/metrics"), ("GET", "/api/skeleton"), ("GET", "/api/moves"), ("GET", "/api/moves/format"),
+ROUTES = [("GET", "/healthz"), ("GET", "/metrics"), ("GET", "/api/skeleton"), ("GET", "/api/moves"),
+          ("GET", "/api/moves/format"),
           ("POST", "/api/matches"), ("GET", "/api/matches"), ("GET", "/api/matches/{match_id}"),
           ("GET", "/api/editor"), ("GET", "/api/editor/moves"), ("POST", "/api/editor/moves"),
           ("DELETE", "/api/editor/moves/{name}"), ("POST", "/api/editor/rebuild"), ("GET", "/api/editor/rebuild"),
