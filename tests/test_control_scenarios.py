@@ -30,6 +30,7 @@ def assert_physically_sound(result) -> None:
     assert result.finite
     assert result.max_jump.max() < 0.5, "a T_ij changed by a whole crossing in one tick: pass-through"
     assert result.min_clearance.min() >= -0.005, "capsules of the two bodies interpenetrate"
+    assert result.min_self_clearance.min() >= -0.01, "a body passes through itself"
     assert result.joint_violation.max() <= 1e-9
     assert result.min_floor.min() >= -1e-4, "something went below the floor (0.1 mm: linearisation)"
     assert result.failures == 0

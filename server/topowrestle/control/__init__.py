@@ -6,7 +6,15 @@ Derivations of every task and limit as QP rows are in ``docs/control.md``.
 
 from topowrestle.control.context import BodyState, PairState, StepContext, chain_rule
 from topowrestle.control.duel import Duel, TickReport, approach
-from topowrestle.control.limits import CapsuleClearance, Floor, JointLimits, Limit, StepBound, WritheBound
+from topowrestle.control.limits import (
+    CapsuleClearance,
+    Floor,
+    JointLimits,
+    Limit,
+    SelfClearance,
+    StepBound,
+    WritheBound,
+)
 from topowrestle.control.moves import Move, MoveError, Placement, load_move, load_moves, parse_move
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS, QPResult, QProblem, QPSolver, make_solver
 from topowrestle.control.step import StepReport, StepSettings, build_problem, take_step
@@ -25,7 +33,7 @@ from topowrestle.control.tasks import (
 __all__ = [
     "DEFAULT_SOLVER", "SOLVERS", "BalanceTask", "BodyState", "CapsuleClearance", "DragTask", "Duel", "Floor",
     "FootContactTask", "JointLimits", "Limit", "Move", "MoveError", "PairState", "Placement", "PostureTask",
-    "QPResult", "QPSolver", "QProblem", "RootTask", "StepBound", "StepContext", "StepReport", "StepSettings",
-    "Tangle", "Task", "TickReport", "WritheBound", "WritheOnlyTask", "WritheTask", "approach", "build_problem",
-    "chain_rule", "load_move", "load_moves", "make_solver", "parse_move", "take_step",
+    "QPResult", "QPSolver", "QProblem", "RootTask", "SelfClearance", "StepBound", "StepContext", "StepReport",
+    "StepSettings", "Tangle", "Task", "TickReport", "WritheBound", "WritheOnlyTask", "WritheTask", "approach",
+    "build_problem", "chain_rule", "load_move", "load_moves", "make_solver", "parse_move", "take_step",
 ]

@@ -14,7 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from topowrestle.body import Pose, Skeleton
-from topowrestle.control.geometry import segment_distance_rows
+from topowrestle.control.geometry import segment_distance_rows, self_clearance_pairs
 from topowrestle.topology import writhe_matrix_and_gradient
 
 
@@ -41,8 +41,10 @@ NEAR_CLEARANCE = 0.12
 
 @dataclass(frozen=True)
 class NearPairs:
-    """Near capsule pairs: attacker segment ``i`` (k,), defender segment ``j`` (k,), ``clearance`` (k,)
-    metres (negative: overlapping), ``gradient`` (k, 4, 3) of the distance w.r.t. (a_i, b_i, c_j, d_j)."""
+    """Near capsule pairs: segment ``i`` (k,) — the attacker's, or for a body's own pairs (``self_pairs``)
+    the solved wrestler's — and segment ``j`` (k,) — the defender's, or again the solved wrestler's;
+    ``clearance`` (k,) metres (negative: overlapping), ``gradient`` (k, 4, 3) of the distance w.r.t.
+    (a_i, b_i, c_j, d_j)."""
 
     i: np.ndarray
     j: np.ndarray
@@ -152,8 +154,29 @@ class StepContext:
         keep = clearance < NEAR_CLEARANCE
         return NearPairs(i[keep], j[keep], clearance[keep], dist.gradient[keep])
 
-    def clearance_jacobian(self, near: NearPairs) -> np.ndarray:
-        """∂clearance/∂q of the solved wrestler for the given near pairs: (k, dof)."""
+    @cached_property
+    def self_pairs(self) -> NearPairs:
+        """The solved wrestler's own non-adjacent capsule pairs (``geometry.self_clearance_pairs``)
+        within ``NEAR_CLEARANCE`` m, pruned by bounding spheres like ``near_pairs``."""
+        seg = self.me.segments
+        radii, reach = self.skeleton.radii, self.skeleton.bounding_radii
+        i, j = self_clearance_pairs(self.skeleton)
+        mid = seg[:, 0] + seg[:, 1]
+        gap = (mid[i] - mid[j]) * 0.5
+        near = np.sqrt(np.einsum("kc,kc->k", gap, gap)) - reach[i] - reach[j] < NEAR_CLEARANCE
+        i, j = i[near], j[near]
+        dist = segment_distance_rows(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1])
+        clearance = dist.distance - radii[i] - radii[j]
+        keep = clearance < NEAR_CLEARANCE
+        return NearPairs(i[keep], j[keep], clearance[keep], dist.gradient[keep])
+
+    def clearance_jacobian(self, near: NearPairs, own: bool = False) -> np.ndarray:
+        """∂clearance/∂q of the solved wrestler for the given near pairs: (k, dof). ``own``: the pairs
+        are the solved wrestler's own (``self_pairs``), so both capsules move with q."""
+        if own:
+            J = self.me.jacobian
+            return (np.einsum("kpc,kpcd->kd", near.gradient[:, :2], J[near.i])
+                    + np.einsum("kpc,kpcd->kd", near.gradient[:, 2:], J[near.j]))
         if self.side == 0:
             return np.einsum("kpc,kpcd->kd", near.gradient[:, :2], self.me.jacobian[near.i])
         return np.einsum("kpc,kpcd->kd", near.gradient[:, 2:], self.me.jacobian[near.j])

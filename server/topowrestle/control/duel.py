@@ -21,6 +21,7 @@ from topowrestle.control.limits import (
     Floor,
     JointLimits,
     Limit,
+    SelfClearance,
     StepBound,
     SupportLimit,
     WritheBound,
@@ -139,7 +140,8 @@ class Duel:
         self.peak_progress = 0.0
         self.tick_count = 0
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
-        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), Floor()]
+        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), SelfClearance(),
+                                    Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
         self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])

@@ -1,15 +1,18 @@
 """Closest points and distances between line segments, vectorised over all pairs.
 
-Used by the capsule-clearance limit: the σ bound on the writhe matrix (eq. 12) only repels
+Used by the capsule-clearance limits: the σ bound on the writhe matrix (eq. 12) only repels
 interior–interior approaches, so a joint can still come arbitrarily close to a segment. Capsules
-(segment + radius) catch that.
+(segment + radius) catch that, between the two bodies and within each body (``self_clearance_pairs``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
+
+from topowrestle.body import Skeleton
 
 _EPS = 1e-12
 
@@ -83,3 +86,54 @@ def segment_distance_rows(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.nda
     weights = np.empty((len(a), 4, 1))
     weights[:, 0, 0], weights[:, 1, 0], weights[:, 2, 0], weights[:, 3, 0] = 1.0 - s, s, t - 1.0, -t
     return SegmentDistances(distance, s, t, normal, weights * normal[:, None, :])
+
+
+#: Segment pairs of one body at most this many joints apart in the skeleton tree are "near-adjacent".
+NEAR_ADJACENT_LINKS = 3
+#: A near-adjacent pair closer than this at rest (metres) is left out of self-clearance: its capsules
+#: overlap or nearly touch through the joints between them (the chest and the upper arm meet at the
+#: shoulder, a thigh and the chest at the hip when the waist bends), which the crude capsules cannot tell
+#: from a penetration.
+REST_GAP = 0.02
+
+
+def tree_links(skeleton: Skeleton) -> np.ndarray:
+    """(n_segments, n_segments) int: how many joints separate two segments' frames in the tree
+    (0: the same frame, 1: parent and child, 2: siblings or grandparent, …)."""
+    parents = [f.parent for f in skeleton.frames]
+    paths = []
+    for frame in range(len(parents)):
+        path = [frame]
+        while parents[path[-1]] >= 0:
+            path.append(parents[path[-1]])
+        paths.append(path)
+    frames = skeleton.segment_frames
+    links = np.zeros((skeleton.n_segments, skeleton.n_segments), int)
+    for i, fi in enumerate(frames):
+        for j, fj in enumerate(frames):
+            up = paths[fi]
+            common = next(f for f in up if f in paths[fj])
+            links[i, j] = up.index(common) + paths[fj].index(common)
+    return links
+
+
+@cache
+def self_clearance_pairs(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
+    """The segment pairs (i, j), i < j, of one body whose capsules must stay apart: (k,) and (k,).
+
+    From the skeleton's tree: every pair except those on the same or adjacent frames, and except
+    near-adjacent pairs (≤ ``NEAR_ADJACENT_LINKS`` joints apart) within ``REST_GAP`` at the neutral pose.
+    What remains is the arms against the torso, pelvis, head, legs and the other arm, the legs against
+    each other and the trunk against the shins and feet; none of them overlaps at rest. Cached per
+    skeleton; the arrays are read-only.
+    """
+    segments = skeleton.segments(skeleton.neutral())
+    i, j = np.triu_indices(skeleton.n_segments, k=1)
+    rest = segment_distance_rows(segments[i, 0], segments[i, 1], segments[j, 0], segments[j, 1]).distance
+    rest -= skeleton.radii[i] + skeleton.radii[j]
+    links = tree_links(skeleton)[i, j]
+    keep = (links > 1) & ((links > NEAR_ADJACENT_LINKS) | (rest >= REST_GAP))
+    i, j = i[keep], j[keep]
+    i.setflags(write=False)
+    j.setflags(write=False)
+    return i, j

@@ -103,13 +103,27 @@ class CapsuleClearance(Limit):
 
     skin: float = 0.002
     name = "clearance"
+    own = False  # True: the solved wrestler's own pairs (``SelfClearance``)
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
-        near = ctx.near_pairs
+        near = ctx.self_pairs if self.own else ctx.near_pairs
         if len(near.i) == 0:
             return None
         lower = self.skin - near.clearance
-        return LimitRows(ctx.clearance_jacobian(near), lower, np.full(len(lower), np.inf))
+        return LimitRows(ctx.clearance_jacobian(near, self.own), lower, np.full(len(lower), np.inf))
+
+
+@dataclass
+class SelfClearance(CapsuleClearance):
+    """A body does not pass through itself: the same rows as ``CapsuleClearance`` over the solved
+    wrestler's own non-adjacent capsule pairs (``geometry.self_clearance_pairs``: an arm against the
+    torso, pelvis, head, legs and the other arm, the legs against each other), both capsules moving
+    with x. Pruned the same way (``StepContext.self_pairs``); an overlapping pair gets "no worse" and
+    ``SeparationTask`` pushes it apart.
+    """
+
+    name = "self_clearance"
+    own = True
 
 
 @dataclass

@@ -28,7 +28,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton
 from topowrestle.control.duel import Duel
-from topowrestle.control.geometry import segment_distances
+from topowrestle.control.geometry import segment_distance_rows, segment_distances, self_clearance_pairs
 from topowrestle.control.moves import Move
 from topowrestle.control.qp import DEFAULT_SOLVER
 from topowrestle.control.tasks import tangle_block
@@ -102,6 +102,7 @@ class ScenarioResult:
     max_abs_T: np.ndarray
     max_jump: np.ndarray  # largest |T_ij(k) − T_ij(k−1)| over all pairs
     min_clearance: np.ndarray  # metres, capsule surfaces of the two bodies
+    min_self_clearance: np.ndarray  # (ticks, 2) metres, each wrestler's own non-adjacent capsules
     min_floor: np.ndarray  # metres, lowest capsule surface of either body
     joint_violation: np.ndarray  # radians beyond a joint limit (0 when inside)
     finite: bool
@@ -118,6 +119,7 @@ class ScenarioResult:
             "simulated_seconds": round(self.ticks * self.dt, 3),
             "tangles": self.coordinates,
             "min_clearance_m": float(self.min_clearance.min()),
+            "min_self_clearance_m": [float(v) for v in self.min_self_clearance.min(axis=0)],
             "max_abs_T": float(self.max_abs_T.max()),
             "max_T_jump_per_tick": float(self.max_jump.max()),
             "lowest_point_m": float(self.min_floor.min()),
@@ -127,6 +129,14 @@ class ScenarioResult:
             "events": [{"tick": k, "event": e} for k, e in self.events],
             "tick_ms": {"median": float(np.median(ms)), "p99": float(np.percentile(ms, 99)), "max": float(ms.max())},
         }
+
+
+def self_clearance(skeleton: Skeleton, segments: np.ndarray) -> float:
+    """The smallest clearance (metres, negative: overlap) between one body's own capsules over the
+    pairs that must stay apart (``geometry.self_clearance_pairs``); ``segments`` (n, 2, 3)."""
+    i, j = self_clearance_pairs(skeleton)
+    dist = segment_distance_rows(segments[i, 0], segments[i, 1], segments[j, 0], segments[j, 1]).distance
+    return float((dist - skeleton.radii[i] - skeleton.radii[j]).min())
 
 
 def tangle_label(tangle) -> str:
@@ -153,6 +163,7 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     writhe = {label: np.zeros(ticks) for label in labels}
     max_abs_T, max_jump = np.zeros(ticks), np.zeros(ticks)
     min_clearance, min_floor, joint_violation, tick_seconds = (np.zeros(ticks) for _ in range(4))
+    min_self_clearance = np.zeros((ticks, 2))
     grabbed: dict[int, np.ndarray] = {}
     finite, records, events = True, [], []
     radii = skeleton.radii
@@ -187,6 +198,7 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
         a, b = pair.attacker.segments, pair.defender.segments
         dist = segment_distances(a[:, None, 0], a[:, None, 1], b[None, :, 0], b[None, :, 1]).distance
         min_clearance[k] = (dist - radii[:, None] - radii[None, :]).min()
+        min_self_clearance[k] = self_clearance(skeleton, a), self_clearance(skeleton, b)
         min_floor[k] = min(skeleton.lowest_point(pair.attacker.pose), skeleton.lowest_point(pair.defender.pose))
         qs = np.stack([pair.attacker.q, pair.defender.q])
         joint_violation[k] = max(0.0, float(np.max(skeleton.lower - qs)), float(np.max(qs - skeleton.upper)))
@@ -205,7 +217,8 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
         }
     failures = sum(w.failures for w in duel.wrestlers)
     return ScenarioResult(move.name, dt, ticks, writhe, coordinates, max_abs_T, max_jump, min_clearance,
-                          min_floor, joint_violation, finite, failures, tick_seconds, records, events)
+                          min_self_clearance, min_floor, joint_violation, finite, failures, tick_seconds, records,
+                          events)
 
 
 def write_record(path: Path, skeleton: Skeleton, result: ScenarioResult) -> None:

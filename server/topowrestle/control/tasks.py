@@ -184,18 +184,23 @@ class BalanceTask(Task):
 
 @dataclass
 class SeparationTask(Task):
-    """Overlapping capsules (inherited from the other wrestler's step or a linearisation error) are
-    pushed apart by up to ``rate`` metres per tick; soft, so it can never make the QP infeasible."""
+    """Overlapping capsules (inherited from the other wrestler's step or a linearisation error), of the
+    two bodies or within the solved one (``StepContext.self_pairs``), are pushed apart by up to
+    ``rate`` metres per tick; soft, so it can never make the QP infeasible."""
 
     weight: float = 500.0
     rate: float = 0.01  # m per tick
 
     def rows(self, ctx: StepContext) -> TaskRows | None:
-        overlapping = ctx.near_pairs.subset(ctx.near_pairs.clearance < 0.0)
-        if len(overlapping.i) == 0:
+        parts = []
+        for near, own in ((ctx.near_pairs, False), (ctx.self_pairs, True)):
+            overlapping = near.subset(near.clearance < 0.0)
+            if len(overlapping.i):
+                parts.append((ctx.clearance_jacobian(overlapping, own), overlapping.clearance))
+        if not parts:
             return None
-        push = np.minimum(-overlapping.clearance + 0.002, self.rate)
-        return TaskRows(ctx.clearance_jacobian(overlapping), push, np.full(len(push), self.weight))
+        push = np.minimum(-np.concatenate([c for _, c in parts]) + 0.002, self.rate)
+        return TaskRows(np.concatenate([J for J, _ in parts]), push, np.full(len(push), self.weight))
 
 
 @dataclass
