@@ -22,6 +22,8 @@ from topowrestle.control.tasks import (
     BalanceTask,
     DragTask,
     FootContactTask,
+    Grip,
+    GripTask,
     PostureTask,
     RootTask,
     Tangle,
@@ -32,8 +34,8 @@ from topowrestle.control.tasks import (
 
 __all__ = [
     "DEFAULT_SOLVER", "SOLVERS", "BalanceTask", "BodyState", "CapsuleClearance", "DragTask", "Duel", "Floor",
-    "FootContactTask", "JointLimits", "Limit", "Move", "MoveError", "PairState", "Placement", "PostureTask",
-    "QPResult", "QPSolver", "QProblem", "RootTask", "SelfClearance", "StepBound", "StepContext", "StepReport",
-    "StepSettings", "Tangle", "Task", "TickReport", "WritheBound", "WritheOnlyTask", "WritheTask", "approach",
-    "build_problem", "chain_rule", "load_move", "load_moves", "make_solver", "parse_move", "take_step",
+    "FootContactTask", "Grip", "GripTask", "JointLimits", "Limit", "Move", "MoveError", "PairState", "Placement",
+    "PostureTask", "QPResult", "QPSolver", "QProblem", "RootTask", "SelfClearance", "StepBound", "StepContext",
+    "StepReport", "StepSettings", "Tangle", "Task", "TickReport", "WritheBound", "WritheOnlyTask", "WritheTask",
+    "approach", "build_problem", "chain_rule", "load_move", "load_moves", "make_solver", "parse_move", "take_step",
 ]

@@ -33,6 +33,7 @@ from topowrestle.control.tasks import (
     BalanceTask,
     DragTask,
     FootContactTask,
+    GripTask,
     PostureTask,
     RootTask,
     SeparationTask,
@@ -267,6 +268,7 @@ class Duel:
             else:
                 for tangle, measured in self.tangle_coordinates():
                     tasks.append(WritheTask(tangle, approach(measured, tangle.coordinates, self.dt)))
+                tasks.extend(GripTask(grip) for grip in self.move.grips)
         return tasks
 
     def tick(self) -> TickReport:

@@ -23,7 +23,7 @@ import numpy as np
 
 from topowrestle import SHARED_DIR
 from topowrestle.body import Skeleton
-from topowrestle.control.tasks import Tangle
+from topowrestle.control.tasks import Grip, Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
 MOVE_FORMAT = 1
@@ -66,6 +66,7 @@ class Move:
     start: Placement
     tangles: tuple[Tangle, ...]
     description: str = ""
+    grips: tuple[Grip, ...] = ()  # contacts tracked beside the tangles (``GripTask``)
 
     def to_dict(self) -> dict:
         return {
@@ -79,6 +80,7 @@ class Move:
                  "center": list(t.center), "density": t.density}
                 for t in self.tangles
             ],
+            **({"grips": [_grip_dict(g) for g in self.grips]} if self.grips else {}),
         }
 
 
@@ -133,7 +135,55 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     description = data.get("description", "")
     if not isinstance(description, str):
         raise MoveError("description must be a string")
-    return Move(name, display.strip(), placement, tuple(tangles), description)
+    return Move(name, display.strip(), placement, tuple(tangles), description, _parse_grips(data, skeleton))
+
+
+MAX_GRIPS = 4
+GRIP_OFFSET = 0.3  # metres, per coordinate
+
+
+def _grip_dict(grip: Grip) -> dict:
+    if grip.own:
+        return {"hand": grip.hand, "to": {"attacker": grip.target}}
+    return {"hand": grip.hand, "to": {"defender": grip.target, "fraction": grip.fraction, "offset": list(grip.offset)}}
+
+
+def _parse_grips(data: dict, skeleton: Skeleton) -> tuple[Grip, ...]:
+    """The optional ``grips`` list (format in ``shared/moves/README.md``, "Grips")."""
+    raw_grips = data.get("grips", [])
+    effectors = sorted(skeleton.end_effectors)
+    if not isinstance(raw_grips, list) or len(raw_grips) > MAX_GRIPS:
+        raise MoveError(f"grips must be a list of at most {MAX_GRIPS} grips")
+    grips: list[Grip] = []
+    for k, raw in enumerate(raw_grips):
+        where = f"grips[{k}]"
+        if not isinstance(raw, dict) or not isinstance(raw.get("to"), dict):
+            raise MoveError(f'{where} must be an object {{"hand": ..., "to": {{...}}}}')
+        hand, to = raw.get("hand"), raw["to"]
+        if hand not in skeleton.end_effectors:
+            raise MoveError(f"{where}.hand must be one of {effectors}, got {hand!r}")
+        if any(g.hand == hand for g in grips):
+            raise MoveError(f"{where}: {hand} already grips")
+        if ("attacker" in to) == ("defender" in to):
+            raise MoveError(f'{where}.to must name exactly one of "defender" (a segment) or "attacker" '
+                            "(an end effector)")
+        if "attacker" in to:
+            other = to["attacker"]
+            if other not in skeleton.end_effectors or other == hand:
+                raise MoveError(f"{where}.to.attacker must be one of {effectors} other than {hand}, got {other!r}")
+            grips.append(Grip(hand, other, own=True))
+            continue
+        segment = to["defender"]
+        if segment not in skeleton.segment_index:
+            raise MoveError(f"{where}.to.defender must be one of the segments {sorted(skeleton.segment_index)}, "
+                            f"got {segment!r}")
+        fraction = _number(to.get("fraction", 0.5), f"{where}.to.fraction", 0.0, 1.0)
+        offset = to.get("offset", [0.0, 0.0, 0.0])
+        if not isinstance(offset, list | tuple) or len(offset) != 3:
+            raise MoveError(f"{where}.to.offset must be three numbers (metres, in the segment's frame)")
+        grips.append(Grip(hand, segment, fraction, tuple(  # type: ignore[arg-type]
+            _number(v, f"{where}.to.offset[{c}]", -GRIP_OFFSET, GRIP_OFFSET) for c, v in enumerate(offset))))
+    return tuple(grips)
 
 
 def load_move(path: Path, skeleton: Skeleton) -> Move:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from topowrestle.body import Skeleton
+from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
 
@@ -81,6 +81,82 @@ class WritheTask(Task):
         A = np.vstack([G, G.sum(axis=0)])
         weight = np.append(np.full(len(b), self.element_weight), self.writhe_weight)
         return TaskRows(A, np.append(b, b.sum()), weight)
+
+
+@dataclass(frozen=True)
+class Grip:
+    """A contact a move asks for: the attacker's end effector ``hand`` (a name of
+    ``Skeleton.end_effectors``; its point is the end of that segment) on a landmark.
+
+    The landmark is the point at ``fraction`` along the defender's segment ``target`` (start → end) plus
+    ``offset`` (metres, in the frame that segment is attached to: x forward, y left, z up at rest) — or
+    with ``own`` the attacker's end effector ``target`` (hands locked; fraction and offset unused).
+    """
+
+    hand: str
+    target: str
+    fraction: float = 0.5
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    own: bool = False
+
+    def landmark(self, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+        """World position (3,) of the landmark on ``pose`` (the body it belongs to)."""
+        if self.own:
+            return pose.segments[skeleton.end_effectors[self.target], 1]
+        s = skeleton.segment_index[self.target]
+        a, b = pose.segments[s]
+        rotation = pose.frames[skeleton.segment_frames[s], :3, :3]
+        return (1.0 - self.fraction) * a + self.fraction * b + rotation @ np.asarray(self.offset, float)
+
+    def gap(self, skeleton: Skeleton) -> float:
+        """Distance (m) between the hand's point and the landmark when the grip is closed: the hand's
+        radius plus the part of the target capsule's radius the offset does not already cover (a
+        landmark on the axis is touched at the capsule's surface; one offset to the surface or beyond,
+        at the landmark itself); for hands locked, both hands' radii."""
+        r, effectors = skeleton.radii, skeleton.end_effectors
+        if self.own:
+            return float(r[effectors[self.hand]] + r[effectors[self.target]])
+        covered = float(np.linalg.norm(self.offset))
+        return float(r[effectors[self.hand]] + max(0.0, r[skeleton.segment_index[self.target]] - covered))
+
+    def reach(self, skeleton: Skeleton, attacker: Pose, defender: Pose) -> float:
+        """How far (m) the hand is from closing the grip: |landmark − hand point| − ``gap``."""
+        hand = attacker.segments[skeleton.end_effectors[self.hand], 1]
+        landmark = self.landmark(skeleton, attacker if self.own else defender)
+        return float(np.linalg.norm(landmark - hand)) - self.gap(skeleton)
+
+
+@dataclass
+class GripTask(Task):
+    """Close a grip (attacker step only): the hand's point moves toward the landmark until they touch.
+
+    Topology stays the driver: the task is silent while the hand is farther than ``reach`` metres
+    from closing, and its weight ramps linearly up to ``weight`` at ``full`` metres, so a grip only
+    finishes what the tangles brought within reach. Rows: (J_hand − J_landmark) x ≈ u · min(r, v·dt),
+    u the unit vector toward the landmark, r the remaining distance (negative: back off), J_landmark
+    zero for a landmark on the defender (fixed during the attacker's step).
+    """
+
+    grip: Grip
+    weight: float = 150.0
+    reach: float = 0.22
+    full: float = 0.10
+    max_speed: float = 1.2  # m/s
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        skeleton, me = ctx.skeleton, ctx.me
+        remaining = self.grip.reach(skeleton, me.pose, ctx.other.pose)
+        ramp = min(1.0, (self.reach - remaining) / (self.reach - self.full))
+        if ramp <= 0.0:
+            return None
+        h = skeleton.end_effectors[self.grip.hand]
+        J = me.jacobian[h, 1]
+        if self.grip.own:
+            J = J - me.jacobian[skeleton.end_effectors[self.grip.target], 1]
+        toward = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose) - me.segments[h, 1]
+        toward /= max(float(np.linalg.norm(toward)), 1e-9)
+        b = toward * float(np.clip(remaining, -self.max_speed * ctx.dt, self.max_speed * ctx.dt))
+        return TaskRows(J, b, np.full(3, self.weight * ramp))
 
 
 @dataclass
