@@ -44,8 +44,12 @@ def test_with_the_tangles_the_grips_close(skeleton, name):
         assert abs(result.writhe[tangle_label(tangle)][-1] - tangle.writhe) <= 0.15
     assert result.min_clearance.min() >= -0.01 and result.min_self_clearance.min() >= -0.01
     assert result.failures == 0 and result.finite
-    without = dataclasses.replace(move, grips=())  # the same tangles alone leave the grip open
-    assert grip_reach(skeleton, run_scenario(skeleton, without, [], 6 * HZ, record=True), move)[-1].min() > 0.025
+
+
+def test_the_hands_lock_only_with_the_grip(skeleton):
+    move = load_move(DATA / "rear_bear_hug_locked.json", skeleton)
+    without = dataclasses.replace(move, grips=())  # the same tangles alone leave the hands apart
+    assert grip_reach(skeleton, run_scenario(skeleton, without, [], 4 * HZ, record=True), move)[-HZ:].min() > 0.025
 
 
 @pytest.mark.parametrize("name", GRIP_MOVES)

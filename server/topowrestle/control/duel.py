@@ -18,6 +18,7 @@ from topowrestle.body import Skeleton
 from topowrestle.control.context import BodyState, PairState
 from topowrestle.control.limits import (
     CapsuleClearance,
+    Compliance,
     Floor,
     JointLimits,
     Limit,
@@ -41,6 +42,7 @@ from topowrestle.control.tasks import (
     Task,
     WritheOnlyTask,
     WritheTask,
+    YieldTask,
     tangle_block,
 )
 from topowrestle.topology import TopologyCoordinates, topology_coordinates
@@ -128,7 +130,7 @@ class Duel:
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
-                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None) -> None:
+                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = True) -> None:
         self.skeleton = skeleton
         self.dt = float(dt)
         self.settings = settings or StepSettings()
@@ -140,9 +142,12 @@ class Duel:
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.peak_progress = 0.0
         self.tick_count = 0
+        #: The defender's yielding (``Compliance``): the attacker's step may press its arms and trunk a
+        #: little, its own step gives way. None: a rigid defender (the paper's eq. 15–18 alone).
+        self.compliance: Compliance | None = Compliance.of(skeleton) if yielding else None
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
-        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(), CapsuleClearance(), SelfClearance(),
-                                    Floor()]
+        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
+                                    CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
         self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])
@@ -248,7 +253,12 @@ class Duel:
     def _tasks(self, wrestler: int) -> list[Task]:
         w = self.wrestlers[wrestler]
         body = self.body(wrestler)
-        tasks: list[Task] = [PostureTask(w.posture), SeparationTask()]
+        yielding = self.compliance if wrestler == self.defender else None
+        tasks: list[Task] = [PostureTask(w.posture, compliance=yielding), SeparationTask(compliance=yielding)]
+        if yielding is not None:
+            # A defender nobody steers keeps the attack's tangles while it gives way; one the player
+            # drags is free of that (escaping is the player's business).
+            tasks.append(YieldTask(yielding, () if w.drags else self.tracked_tangles))
         forward, left, turn = w.walk
         if forward or left or turn:
             heading = body.q[3]

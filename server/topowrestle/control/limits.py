@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from topowrestle.control.context import StepContext
+from topowrestle.body import Skeleton
+from topowrestle.control.context import NearPairs, StepContext
 
 
 @dataclass(frozen=True)
@@ -21,6 +22,84 @@ class LimitRows:
     A: np.ndarray
     l: np.ndarray
     u: np.ndarray
+
+
+#: The defender's joint groups, by the chain a segment belongs to (anything else is the trunk).
+ARM_CHAINS = ("left_arm", "right_arm")
+LEG_CHAINS = ("left_leg", "right_leg")
+
+
+@dataclass(frozen=True)
+class Compliance:
+    """How much each of the defender's segments gives way to the attacker's pressure (a yielding
+    defender; ``docs/control.md``, "A yielding defender"), per joint group: arms soft, trunk (pelvis,
+    torso, neck and head) stiffer, legs stiff.
+
+    In the attacker's step a defender segment j may be pressed ``press[j]`` metres past contact and
+    its writhe pairs pushed ``sigma[j]`` past the σ bound; in the defender's step ``YieldTask``
+    restores both with weight ``weight[j]`` — below a drag's 200, so the player's drags win over the
+    pressure — and ``PostureTask`` stops holding a pressed limb's joints ``chain_dofs[j]`` (the DOFs
+    between the segment and where its limb meets the trunk; none for the trunk, which keeps its posture
+    and so gives way less the further it is bent).
+    Arrays (n_segments,) and (n_segments, dof) bool.
+    """
+
+    press: np.ndarray
+    sigma: np.ndarray
+    weight: np.ndarray
+    chain_dofs: np.ndarray
+    sigma_bound: float = 0.2
+    skin: float = 0.002
+
+    @classmethod
+    def of(cls, skeleton: Skeleton, arm: tuple[float, float, float] = (0.004, 0.05, 150.0),
+           trunk: tuple[float, float, float] = (0.0015, 0.02, 100.0),
+           leg: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Compliance:
+        """Per-group (press m, σ margin, weight) spread over the skeleton's segments."""
+        n = skeleton.n_segments
+        table = np.tile(np.array(trunk, float), (n, 1))
+        parents = [f.parent for f in skeleton.frames]
+        base = np.array(skeleton.segment_frames)  # where a limb meets the trunk (the trunk: itself)
+        for chains, values in ((ARM_CHAINS, arm), (LEG_CHAINS, leg)):
+            for chain in chains:
+                segments = skeleton.chains[chain]
+                table[segments] = values
+                base[segments] = max(parents[skeleton.segment_frames[segments[0]]], 0)
+        ancestors = []
+        for frame in range(len(parents)):
+            up = {frame}
+            while parents[frame] >= 0:
+                frame = parents[frame]
+                up.add(frame)
+            ancestors.append(up)
+        moves = np.array([[skeleton.dof_frame[k] in ancestors[skeleton.segment_frames[s]] for k in range(skeleton.dof)]
+                          for s in range(n)])
+        chain_dofs = moves & ~np.array([[skeleton.dof_frame[k] in ancestors[base[s]] for k in range(skeleton.dof)]
+                                        for s in range(n)])
+        press, sigma, weight = (np.ascontiguousarray(table[:, k]) for k in range(3))
+        return cls(press, sigma, weight, chain_dofs)
+
+    @property
+    def yielding(self) -> np.ndarray:
+        """(n_segments,) bool: segments that give way at all."""
+        return self.weight > 0.0
+
+    def contacts(self, ctx: StepContext) -> NearPairs:
+        """The defender's step: near pairs in contact (clearance below the skin) on a yielding segment."""
+        near = ctx.near_pairs
+        return near.subset((near.clearance < self.skin) & self.yielding[near.j])
+
+    def pressed_writhe(self, ctx: StepContext) -> np.ndarray:
+        """The defender's step: flat indices into T of pairs beyond σ on a yielding defender segment."""
+        t = ctx.T.ravel()
+        n_def = ctx.T.shape[1]
+        over = np.flatnonzero(np.abs(t) > self.sigma_bound)
+        return over[self.yielding[over % n_def]]
+
+    def pressed_dofs(self, ctx: StepContext) -> np.ndarray:
+        """The defender's step: (dof,) bool, the joints of every pressed chain."""
+        segments = np.union1d(self.contacts(ctx).j, self.pressed_writhe(ctx) % ctx.T.shape[1])
+        return self.chain_dofs[segments].any(axis=0) if len(segments) else np.zeros(ctx.dof, bool)
 
 
 class Limit:
@@ -74,21 +153,26 @@ class WritheBound(Limit):
     Pruning: the linearised ΔT_ij = G_ij·x with |x_k| ≤ Δ_k can change T_ij by at most Σ_k |G_ijk| Δ_k,
     so pairs with |T_ij| + Σ_k |G_ijk| Δ_k < σ cannot reach the bound this step and get no row.
     A pair already beyond σ (|T_ij| > σ, e.g. after a drag) is relaxed to its current value: it may
-    untangle but not tangle further, and the QP stays feasible.
+    untangle but not tangle further, and the QP stays feasible. With ``compliance`` the attacker's
+    step may push pairs of a yielding defender segment j to σ + ``compliance.sigma[j]``.
     """
 
     sigma: float = 0.2
+    compliance: Compliance | None = None
     name = "writhe"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
         G = ctx.dT_dq.reshape(-1, ctx.dof)
         t = ctx.T.ravel()
         reach = np.abs(G) @ step
-        active = np.abs(t) + reach >= self.sigma
+        sigma: float | np.ndarray = self.sigma
+        if self.compliance is not None and ctx.side == 0:
+            sigma = np.tile(self.sigma + self.compliance.sigma, ctx.T.shape[0])  # column j: defender segment j
+        active = np.abs(t) + reach >= sigma
         if not np.any(active):
             return None
         G, t = G[active], t[active]
-        bound = np.maximum(self.sigma, np.abs(t))
+        bound = np.maximum(sigma if np.isscalar(sigma) else sigma[active], np.abs(t))
         return LimitRows(G, -bound - t, bound - t)
 
 
@@ -98,10 +182,13 @@ class CapsuleClearance(Limit):
 
     Only near pairs (``StepContext.near_pairs``, clearance below 12 cm) get a row: a step moves a
     point by at most a few centimetres. A pair already overlapping gets "no worse" (≥ 0 change); ``SeparationTask``
-    pushes it apart softly, so the QP is never made infeasible by an overlap it inherited.
+    pushes it apart softly, so the QP is never made infeasible by an overlap it inherited. With
+    ``compliance`` the attacker's step may press a yielding defender segment j ``compliance.press[j]``
+    metres past contact (``YieldTask`` then moves the defender out).
     """
 
     skin: float = 0.002
+    compliance: Compliance | None = None
     name = "clearance"
     own = False  # True: the solved wrestler's own pairs (``SelfClearance``)
 
@@ -110,6 +197,8 @@ class CapsuleClearance(Limit):
         if len(near.i) == 0:
             return None
         lower = self.skin - near.clearance
+        if self.compliance is not None and ctx.side == 0 and not self.own:
+            lower -= self.compliance.press[near.j]
         return LimitRows(ctx.clearance_jacobian(near, self.own), lower, np.full(len(lower), np.inf))
 
 
@@ -128,10 +217,16 @@ class SelfClearance(CapsuleClearance):
 
 @dataclass
 class Floor(Limit):
-    """Nothing below the floor: every capsule's lowest point z − r + J_z x ≥ 0 (world z = 0)."""
+    """Nothing below the floor: every capsule's lowest point z − r + J_z x ≥ ``margin`` (world z = 0).
+
+    The row is linear; a point that a step turns about a far joint drops a little more than J_z x
+    says (second order: up to ~0.3 mm for a foot rocking onto its toes during a kneel), so the row
+    keeps ``margin`` above the floor and the point lands on it, not under it.
+    """
 
     near: float = 0.1
     recovery: float = 0.01
+    margin: float = 0.0005
     name = "floor"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
@@ -140,7 +235,7 @@ class Floor(Limit):
         if len(near) == 0:
             return None
         A = ctx.me.jacobian[near[:, 0], near[:, 1], 2, :]
-        lower = np.minimum(-height[near[:, 0], near[:, 1]], self.recovery)
+        lower = np.minimum(self.margin - height[near[:, 0], near[:, 1]], self.recovery)
         return LimitRows(A, lower, np.full(len(lower), np.inf))
 
 

@@ -152,12 +152,13 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
-                 on_progress: Callable[[int, int], None] | None = None) -> ScenarioResult:
+                 on_progress: Callable[[int, int], None] | None = None, yielding: bool = True) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
-    ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs)."""
+    ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs); ``yielding``
+    False makes the defender rigid (``Duel``)."""
     q_att, q_def = start_configurations(skeleton, move)
-    duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver)
+    duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver, yielding=yielding)
     duel.set_roles(0, move)
     labels = [tangle_label(t) for t in move.tangles]
     writhe = {label: np.zeros(ticks) for label in labels}

@@ -16,6 +16,7 @@ import numpy as np
 
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
+from topowrestle.control.limits import Compliance
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
 
 
@@ -213,12 +214,17 @@ class PostureTask(Task):
     weight: float = 0.05
     trunk_weight: float = 2.0
     gain: float = 0.05  # fraction of the error removed per tick
+    #: A yielding defender: the joints of a chain the attacker presses are not held (weight × ``pressed``).
+    compliance: Compliance | None = None
+    pressed: float = 0.0
 
     def rows(self, ctx: StepContext) -> TaskRows:
         dofs = ctx.skeleton.posture_dofs
         A = ctx.skeleton.posture_selector
         b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
         weight = np.where(ctx.skeleton.trunk_dofs[dofs], self.trunk_weight, self.weight)
+        if self.compliance is not None:
+            weight = np.where(self.compliance.pressed_dofs(ctx)[dofs], weight * self.pressed, weight)
         return TaskRows(A, b, weight)
 
 
@@ -266,17 +272,67 @@ class SeparationTask(Task):
 
     weight: float = 500.0
     rate: float = 0.01  # m per tick
+    #: A yielding defender's step leaves its yielding segments' overlaps to ``YieldTask``.
+    compliance: Compliance | None = None
 
     def rows(self, ctx: StepContext) -> TaskRows | None:
         parts = []
         for near, own in ((ctx.near_pairs, False), (ctx.self_pairs, True)):
-            overlapping = near.subset(near.clearance < 0.0)
+            overlap = near.clearance < 0.0
+            if self.compliance is not None and not own:
+                overlap &= ~self.compliance.yielding[near.j]
+            overlapping = near.subset(overlap)
             if len(overlapping.i):
                 parts.append((ctx.clearance_jacobian(overlapping, own), overlapping.clearance))
         if not parts:
             return None
         push = np.minimum(-np.concatenate([c for _, c in parts]) + 0.002, self.rate)
         return TaskRows(np.concatenate([J for J, _ in parts]), push, np.full(len(push), self.weight))
+
+
+@dataclass
+class YieldTask(Task):
+    """A yielding defender (its own step): where the attacker pressed a yielding segment past contact
+    or pushed its writhe past σ (``Compliance``, allowed in the attacker's step), give way.
+
+    Contact rows: ∇clearance·x ≈ min(skin − clearance, ``rate``) — the pressed point moves out along the
+    contact normal by the penetration. Writhe rows: G_ij x ≈ −sign(T_ij)·min(|T_ij| − σ, ``writhe_rate``)
+    — back under the bound, weighted ``writhe_scale`` times the contact weight (writhe per metre of
+    approach is ~5–20 at these distances). Weights are the segment's ``Compliance.weight``, below a
+    drag's, so a player's drag holds a limb against the pressure; the limits stay hard either way.
+
+    Giving way is passive: while anything is pressed, one row per tangle in ``hold`` keeps its writhe,
+    1ᵀG_block x ≈ 0 (weight ``hold_weight``), so the defender's own step does not twist the attack's
+    tangles back and forth (it did: the arm drag's writhe swung between −0.16 and −0.58 around −0.3).
+    The Duel passes no tangles while the player drags.
+    """
+
+    compliance: Compliance
+    hold: tuple[Tangle, ...] = ()
+    rate: float = 0.01  # m per tick
+    writhe_rate: float = 0.02  # per tick
+    writhe_scale: float = 0.2
+    hold_weight: float = 20.0
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        c = self.compliance
+        contacts = c.contacts(ctx)
+        pressed = c.pressed_writhe(ctx)
+        if len(contacts.i) == 0 and len(pressed) == 0:
+            return None
+        G = ctx.dT_dq.reshape(-1, ctx.dof)
+        t = ctx.T.ravel()[pressed]
+        n_def = ctx.T.shape[1]
+        A = [ctx.clearance_jacobian(contacts), G[pressed]]
+        b = [np.minimum(c.skin - contacts.clearance, self.rate),
+             -np.sign(t) * np.minimum(np.abs(t) - c.sigma_bound, self.writhe_rate)]
+        w = [c.weight[contacts.j], self.writhe_scale * c.weight[pressed % n_def]]
+        for tangle in self.hold:
+            index, _ = ctx.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+            A.append(G[index].sum(axis=0)[None, :])
+            b.append(np.zeros(1))
+            w.append(np.array([self.hold_weight]))
+        return TaskRows(np.concatenate(A), np.concatenate(b), np.concatenate(w))
 
 
 @dataclass
