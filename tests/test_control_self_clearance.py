@@ -96,12 +96,16 @@ def assert_sound(result) -> None:
 
 @pytest.mark.parametrize("move_name", sorted(load_moves(load_skeleton())))
 def test_no_body_passes_through_itself_in_any_built_in_move(skeleton, moves, move_name):
-    assert_sound(run_scenario(skeleton, moves[move_name], [], 5 * HZ))
+    # The yielding defender (``Duel(yielding=True)``) is the harder case: its limbs get pushed about.
+    # The rigid one runs in test_control_scenarios (and the FSM tests), with the same check.
+    assert_sound(run_scenario(skeleton, moves[move_name], [], 5 * HZ, yielding=True))
 
 
+@pytest.mark.parametrize("yielding", [False, True])
 @pytest.mark.parametrize("move_name, react_at", [("arm_drag", 0.2), ("rear_choke", 3.0)])
-def test_no_body_passes_through_itself_when_the_defender_kneels(skeleton, moves, move_name, react_at):
-    assert_sound(run_scenario(skeleton, moves[move_name], kneel_script(skeleton, react_at), 10 * HZ))
+def test_no_body_passes_through_itself_when_the_defender_kneels(skeleton, moves, move_name, react_at, yielding):
+    assert_sound(run_scenario(skeleton, moves[move_name], kneel_script(skeleton, react_at), 10 * HZ,
+                              yielding=yielding))
 
 
 def test_start_placements_do_not_overlap_either_body(skeleton, moves):

@@ -10,7 +10,7 @@ import pytest
 from topowrestle.body import load_skeleton
 from topowrestle.control.limits import Compliance
 from topowrestle.control.moves import load_move
-from topowrestle.control.simulate import load_script, run_scenario
+from topowrestle.control.simulate import kneel_script, load_script, run_scenario, tangle_label
 
 HZ = 60
 DATA = Path(__file__).parent / "data" / "moves"
@@ -54,14 +54,14 @@ def test_the_joint_groups_give_way_arms_most_legs_not_at_all(skeleton):
 
 
 def test_the_attacker_lifts_the_idle_defenders_arms(skeleton, lift):
-    result = run_scenario(skeleton, lift, [], 6 * HZ, record=True)
+    result = run_scenario(skeleton, lift, [], 6 * HZ, record=True, yielding=True)
     angles = elevations(skeleton, result)
     assert angles[0].max() < 12.0
     assert angles[-HZ // 2:].min() >= 45.0, angles[-1]  # both arms up, and held there
     assert result.min_clearance.min() >= -0.01 and result.min_self_clearance.min() >= -0.01
     assert result.max_jump.max() <= 0.5 and result.joint_violation.max() <= 1e-9
     assert result.min_floor.min() >= -1e-4 and result.finite and result.failures == 0
-    rigid = run_scenario(skeleton, lift, [], 6 * HZ, record=True, yielding=False)
+    rigid = run_scenario(skeleton, lift, [], 6 * HZ, record=True)  # the Duel's default: a rigid defender
     assert elevations(skeleton, rigid).max() < 15.0  # the same move against the old, rigid defender
 
 
@@ -78,8 +78,22 @@ def test_a_drag_holds_the_arms_down_against_the_lift(skeleton, lift, tmp_path):
     script.write_text(json.dumps({"format": 1, "drags": [
         {"segment": f"hand_{s}", "fraction": 1.0, "start": 0.0, "duration": 0.1, "offset": [0, 0, 0], "hold": 10}
         for s in "lr"]}))
-    held = run_scenario(skeleton, lift, load_script(script, skeleton), 6 * HZ, record=True)
+    held = run_scenario(skeleton, lift, load_script(script, skeleton), 6 * HZ, record=True, yielding=True)
     assert hand_travel(skeleton, held) < 0.02
     assert held.min_clearance.min() >= -0.01 and held.failures == 0
-    free = run_scenario(skeleton, lift, [], 6 * HZ, record=True)
+    free = run_scenario(skeleton, lift, [], 6 * HZ, record=True, yielding=True)
     assert hand_travel(skeleton, free) > 0.3  # the same lift carries the hands of a defender nobody holds
+
+
+@pytest.mark.parametrize("react_at, escapes", [(0.2, True), (3.0, False)])
+def test_the_papers_escape_still_holds_against_the_yielding_defender(skeleton, react_at, escapes):
+    move = load_move(Path(__file__).parent.parent / "shared" / "moves" / "rear_choke.json", skeleton)
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at), 10 * HZ, yielding=True)
+    neck = result.writhe[tangle_label(move.tangles[0])]
+    assert bool(result.events) == escapes
+    if escapes:
+        assert neck.max() < 0.5 * move.tangles[0].writhe
+    else:
+        assert neck[int(react_at * HZ):].min() > 0.5 * move.tangles[0].writhe
+    assert result.min_clearance.min() >= -0.01 and result.min_self_clearance.min() >= -0.01
+    assert result.max_jump.max() <= 0.5 and result.min_floor.min() >= -1e-4 and result.failures == 0

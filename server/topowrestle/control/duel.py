@@ -126,11 +126,12 @@ class Duel:
     free phase, where it only fixes the step order). ``move`` (optional) is the attacker's current
     attack; its tangles are tracked with targets approaching the goal coordinates gradually.
     ``track(tangles)`` narrows what the attacker tracks to an explicit tuple (the FSM's next edge,
-    ``topowrestle.fsm``); progress and the escape event still measure the whole move.
+    ``topowrestle.fsm``); progress and the escape event still measure the whole move. ``yielding``
+    makes the defender give way to the attacker's pressure (``limits.Compliance``, ``tasks.YieldTask``).
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
-                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = True) -> None:
+                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = False) -> None:
         self.skeleton = skeleton
         self.dt = float(dt)
         self.settings = settings or StepSettings()
@@ -142,8 +143,9 @@ class Duel:
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.peak_progress = 0.0
         self.tick_count = 0
-        #: The defender's yielding (``Compliance``): the attacker's step may press its arms and trunk a
-        #: little, its own step gives way. None: a rigid defender (the paper's eq. 15–18 alone).
+        #: The defender's yielding (``Compliance``, ``yielding=True``): the attacker's step may press its
+        #: arms and trunk a little, its own step gives way. None (the default until the built-in holds
+        #: and the FSM are re-made for it): a rigid defender, the paper's eq. 15–18 alone.
         self.compliance: Compliance | None = Compliance.of(skeleton) if yielding else None
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),

@@ -152,7 +152,7 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
-                 on_progress: Callable[[int, int], None] | None = None, yielding: bool = True) -> ScenarioResult:
+                 on_progress: Callable[[int, int], None] | None = None, yielding: bool = False) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
     ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs); ``yielding``
