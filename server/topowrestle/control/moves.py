@@ -181,8 +181,8 @@ def _parse_grips(data: dict, skeleton: Skeleton) -> tuple[Grip, ...]:
         offset = to.get("offset", [0.0, 0.0, 0.0])
         if not isinstance(offset, list | tuple) or len(offset) != 3:
             raise MoveError(f"{where}.to.offset must be three numbers (metres, in the segment's frame)")
-        grips.append(Grip(hand, segment, fraction, tuple(  # type: ignore[arg-type]
-            _number(v, f"{where}.to.offset[{c}]", -GRIP_OFFSET, GRIP_OFFSET) for c, v in enumerate(offset))))
+        x, y, z = (_number(v, f"{where}.to.offset[{c}]", -GRIP_OFFSET, GRIP_OFFSET) for c, v in enumerate(offset))
+        grips.append(Grip(hand, segment, fraction, (x, y, z)))
     return tuple(grips)
 
 
