@@ -97,9 +97,8 @@ NEAR_ADJACENT_LINKS = 3
 REST_GAP = 0.02
 
 
-def tree_links(skeleton: Skeleton) -> np.ndarray:
-    """(n_segments, n_segments) int: how many joints separate two segments' frames in the tree
-    (0: the same frame, 1: parent and child, 2: siblings or grandparent, …)."""
+def frame_paths(skeleton: Skeleton) -> list[list[int]]:
+    """For every frame of the skeleton, the frames from it up to the root (itself first)."""
     parents = [f.parent for f in skeleton.frames]
     paths = []
     for frame in range(len(parents)):
@@ -107,6 +106,13 @@ def tree_links(skeleton: Skeleton) -> np.ndarray:
         while parents[path[-1]] >= 0:
             path.append(parents[path[-1]])
         paths.append(path)
+    return paths
+
+
+def tree_links(skeleton: Skeleton) -> np.ndarray:
+    """(n_segments, n_segments) int: how many joints separate two segments' frames in the tree
+    (0: the same frame, 1: parent and child, 2: siblings or grandparent, …)."""
+    paths = frame_paths(skeleton)
     frames = skeleton.segment_frames
     links = np.zeros((skeleton.n_segments, skeleton.n_segments), int)
     for i, fi in enumerate(frames):

@@ -13,6 +13,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton
 from topowrestle.control.context import NearPairs, StepContext
+from topowrestle.control.geometry import frame_paths
 
 
 @dataclass(frozen=True)
@@ -58,20 +59,13 @@ class Compliance:
         """Per-group (press m, σ margin, weight) spread over the skeleton's segments."""
         n = skeleton.n_segments
         table = np.tile(np.array(trunk, float), (n, 1))
-        parents = [f.parent for f in skeleton.frames]
         base = np.array(skeleton.segment_frames)  # where a limb meets the trunk (the trunk: itself)
         for chains, values in ((ARM_CHAINS, arm), (LEG_CHAINS, leg)):
             for chain in chains:
                 segments = skeleton.chains[chain]
                 table[segments] = values
-                base[segments] = max(parents[skeleton.segment_frames[segments[0]]], 0)
-        ancestors = []
-        for frame in range(len(parents)):
-            up = {frame}
-            while parents[frame] >= 0:
-                frame = parents[frame]
-                up.add(frame)
-            ancestors.append(up)
+                base[segments] = max(skeleton.frames[skeleton.segment_frames[segments[0]]].parent, 0)
+        ancestors = [set(path) for path in frame_paths(skeleton)]
         moves = np.array([[skeleton.dof_frame[k] in ancestors[skeleton.segment_frames[s]] for k in range(skeleton.dof)]
                           for s in range(n)])
         chain_dofs = moves & ~np.array([[skeleton.dof_frame[k] in ancestors[base[s]] for k in range(skeleton.dof)]
@@ -165,14 +159,17 @@ class WritheBound(Limit):
         G = ctx.dT_dq.reshape(-1, ctx.dof)
         t = ctx.T.ravel()
         reach = np.abs(G) @ step
-        sigma: float | np.ndarray = self.sigma
         if self.compliance is not None and ctx.side == 0:
             sigma = np.tile(self.sigma + self.compliance.sigma, ctx.T.shape[0])  # column j: defender segment j
-        active = np.abs(t) + reach >= sigma
+            active = np.abs(t) + reach >= sigma
+            sigma = sigma[active]
+        else:
+            active = np.abs(t) + reach >= self.sigma
+            sigma = np.full(int(active.sum()), self.sigma)
         if not np.any(active):
             return None
         G, t = G[active], t[active]
-        bound = np.maximum(sigma if np.isscalar(sigma) else sigma[active], np.abs(t))
+        bound = np.maximum(sigma, np.abs(t))
         return LimitRows(G, -bound - t, bound - t)
 
 
