@@ -34,7 +34,7 @@ from topowrestle.control.move_format import (
     WRITHE,
 )
 from topowrestle.control.placement import Placement
-from topowrestle.control.tasks import Tangle
+from topowrestle.control.tasks import Grip, Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
 
@@ -53,6 +53,7 @@ class Move:
     tangles: tuple[Tangle, ...]
     description: str = ""
     counter: bool = False  # launched by the defender mid-attack only (an FSM counter)
+    grips: tuple[Grip, ...] = ()  # contacts tracked beside the tangles (``GripTask``)
 
     def to_dict(self) -> dict:
         """The move file's fields (``counter`` only when true)."""
@@ -67,6 +68,7 @@ class Move:
                  "center": list(t.center), "density": t.density}
                 for t in self.tangles
             ],
+            **({"grips": [_grip_dict(g) for g in self.grips]} if self.grips else {}),
         }
         if self.counter:
             data["counter"] = True
@@ -128,7 +130,56 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     counter = data.get("counter", False)
     if not isinstance(counter, bool):
         raise MoveError(f"counter must be true or false, got {counter!r}")
-    return Move(name, display.strip(), placement, tuple(tangles), description, counter)
+    return Move(name, display.strip(), placement, tuple(tangles), description, counter,
+                _parse_grips(data, skeleton))
+
+
+MAX_GRIPS = 4
+GRIP_OFFSET = 0.3  # metres, per coordinate
+
+
+def _grip_dict(grip: Grip) -> dict:
+    if grip.own:
+        return {"hand": grip.hand, "to": {"attacker": grip.target}}
+    return {"hand": grip.hand, "to": {"defender": grip.target, "fraction": grip.fraction, "offset": list(grip.offset)}}
+
+
+def _parse_grips(data: dict, skeleton: Skeleton) -> tuple[Grip, ...]:
+    """The optional ``grips`` list (format in ``shared/moves/README.md``, "Grips")."""
+    raw_grips = data.get("grips", [])
+    effectors = sorted(skeleton.end_effectors)
+    if not isinstance(raw_grips, list) or len(raw_grips) > MAX_GRIPS:
+        raise MoveError(f"grips must be a list of at most {MAX_GRIPS} grips")
+    grips: list[Grip] = []
+    for k, raw in enumerate(raw_grips):
+        where = f"grips[{k}]"
+        if not isinstance(raw, dict) or not isinstance(raw.get("to"), dict):
+            raise MoveError(f'{where} must be an object {{"hand": ..., "to": {{...}}}}')
+        hand, to = raw.get("hand"), raw["to"]
+        if not isinstance(hand, str) or hand not in skeleton.end_effectors:
+            raise MoveError(f"{where}.hand must be one of {effectors}, got {hand!r}")
+        if any(g.hand == hand for g in grips):
+            raise MoveError(f"{where}: {hand} already grips")
+        if ("attacker" in to) == ("defender" in to):
+            raise MoveError(f'{where}.to must name exactly one of "defender" (a segment) or "attacker" '
+                            "(an end effector)")
+        if "attacker" in to:
+            other = to["attacker"]
+            if not isinstance(other, str) or other not in skeleton.end_effectors or other == hand:
+                raise MoveError(f"{where}.to.attacker must be one of {effectors} other than {hand}, got {other!r}")
+            grips.append(Grip(hand, other, own=True))
+            continue
+        segment = to["defender"]
+        if not isinstance(segment, str) or segment not in skeleton.segment_index:
+            raise MoveError(f"{where}.to.defender must be one of the segments {sorted(skeleton.segment_index)}, "
+                            f"got {segment!r}")
+        fraction = _number(to.get("fraction", 0.5), f"{where}.to.fraction", 0.0, 1.0)
+        offset = to.get("offset", [0.0, 0.0, 0.0])
+        if not isinstance(offset, list | tuple) or len(offset) != 3:
+            raise MoveError(f"{where}.to.offset must be three numbers (metres, in the segment's frame)")
+        x, y, z = (_number(v, f"{where}.to.offset[{c}]", -GRIP_OFFSET, GRIP_OFFSET) for c, v in enumerate(offset))
+        grips.append(Grip(hand, segment, fraction, (x, y, z)))
+    return tuple(grips)
 
 
 def load_move(path: Path, skeleton: Skeleton) -> Move:

@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from topowrestle.body import Skeleton
+from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
+from topowrestle.control.limits import Compliance
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
 
 
@@ -83,6 +84,82 @@ class WritheTask(Task):
         return TaskRows(A, np.append(b, b.sum()), weight)
 
 
+@dataclass(frozen=True)
+class Grip:
+    """A contact a move asks for: the attacker's end effector ``hand`` (a name of
+    ``Skeleton.end_effectors``; its point is the end of that segment) on a landmark.
+
+    The landmark is the point at ``fraction`` along the defender's segment ``target`` (start → end) plus
+    ``offset`` (metres, in the frame that segment is attached to: x forward, y left, z up at rest) — or
+    with ``own`` the attacker's end effector ``target`` (hands locked; fraction and offset unused).
+    """
+
+    hand: str
+    target: str
+    fraction: float = 0.5
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    own: bool = False
+
+    def landmark(self, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+        """World position (3,) of the landmark on ``pose`` (the body it belongs to)."""
+        if self.own:
+            return pose.segments[skeleton.end_effectors[self.target], 1]
+        s = skeleton.segment_index[self.target]
+        a, b = pose.segments[s]
+        rotation = pose.frames[skeleton.segment_frames[s], :3, :3]
+        return (1.0 - self.fraction) * a + self.fraction * b + rotation @ np.asarray(self.offset, float)
+
+    def gap(self, skeleton: Skeleton) -> float:
+        """Distance (m) between the hand's point and the landmark when the grip is closed: the hand's
+        radius plus the part of the target capsule's radius the offset does not already cover (a
+        landmark on the axis is touched at the capsule's surface; one offset to the surface or beyond,
+        at the landmark itself); for hands locked, both hands' radii."""
+        r, effectors = skeleton.radii, skeleton.end_effectors
+        if self.own:
+            return float(r[effectors[self.hand]] + r[effectors[self.target]])
+        covered = float(np.linalg.norm(self.offset))
+        return float(r[effectors[self.hand]] + max(0.0, r[skeleton.segment_index[self.target]] - covered))
+
+    def reach(self, skeleton: Skeleton, attacker: Pose, defender: Pose) -> float:
+        """How far (m) the hand is from closing the grip: |landmark − hand point| − ``gap``."""
+        hand = attacker.segments[skeleton.end_effectors[self.hand], 1]
+        landmark = self.landmark(skeleton, attacker if self.own else defender)
+        return float(np.linalg.norm(landmark - hand)) - self.gap(skeleton)
+
+
+@dataclass
+class GripTask(Task):
+    """Close a grip (attacker step only): the hand's point moves toward the landmark until they touch.
+
+    Topology stays the driver: the task is silent while the hand is farther than ``reach`` metres
+    from closing, and its weight ramps linearly up to ``weight`` at ``full`` metres, so a grip only
+    finishes what the tangles brought within reach. Rows: (J_hand − J_landmark) x ≈ u · min(r, v·dt),
+    u the unit vector toward the landmark, r the remaining distance (negative: back off), J_landmark
+    zero for a landmark on the defender (fixed during the attacker's step).
+    """
+
+    grip: Grip
+    weight: float = 150.0
+    reach: float = 0.22
+    full: float = 0.10
+    max_speed: float = 1.2  # m/s
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        skeleton, me = ctx.skeleton, ctx.me
+        remaining = self.grip.reach(skeleton, me.pose, ctx.other.pose)
+        ramp = min(1.0, (self.reach - remaining) / (self.reach - self.full))
+        if ramp <= 0.0:
+            return None
+        h = skeleton.end_effectors[self.grip.hand]
+        J = me.jacobian[h, 1]
+        if self.grip.own:
+            J = J - me.jacobian[skeleton.end_effectors[self.grip.target], 1]
+        toward = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose) - me.segments[h, 1]
+        toward /= max(float(np.linalg.norm(toward)), 1e-9)
+        b = toward * float(np.clip(remaining, -self.max_speed * ctx.dt, self.max_speed * ctx.dt))
+        return TaskRows(J, b, np.full(3, self.weight * ramp))
+
+
 @dataclass
 class WritheOnlyTask(Task):
     """IK mode (paper §4.4, end): keep the chain pair's total writhe, 1ᵀ(t + G x) = w_d, and nothing
@@ -137,12 +214,17 @@ class PostureTask(Task):
     weight: float = 0.05
     trunk_weight: float = 2.0
     gain: float = 0.05  # fraction of the error removed per tick
+    #: A yielding defender: the joints of a chain the attacker presses are not held (weight × ``pressed``).
+    compliance: Compliance | None = None
+    pressed: float = 0.0
 
     def rows(self, ctx: StepContext) -> TaskRows:
         dofs = ctx.skeleton.posture_dofs
         A = ctx.skeleton.posture_selector
         b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
         weight = np.where(ctx.skeleton.trunk_dofs[dofs], self.trunk_weight, self.weight)
+        if self.compliance is not None:
+            weight = np.where(self.compliance.pressed_dofs(ctx)[dofs], weight * self.pressed, weight)
         return TaskRows(A, b, weight)
 
 
@@ -184,18 +266,73 @@ class BalanceTask(Task):
 
 @dataclass
 class SeparationTask(Task):
-    """Overlapping capsules (inherited from the other wrestler's step or a linearisation error) are
-    pushed apart by up to ``rate`` metres per tick; soft, so it can never make the QP infeasible."""
+    """Overlapping capsules (inherited from the other wrestler's step or a linearisation error), of the
+    two bodies or within the solved one (``StepContext.self_pairs``), are pushed apart by up to
+    ``rate`` metres per tick; soft, so it can never make the QP infeasible."""
 
     weight: float = 500.0
     rate: float = 0.01  # m per tick
+    #: A yielding defender's step leaves its yielding segments' overlaps to ``YieldTask``.
+    compliance: Compliance | None = None
 
     def rows(self, ctx: StepContext) -> TaskRows | None:
-        overlapping = ctx.near_pairs.subset(ctx.near_pairs.clearance < 0.0)
-        if len(overlapping.i) == 0:
+        parts = []
+        for near, own in ((ctx.near_pairs, False), (ctx.self_pairs, True)):
+            overlap = near.clearance < 0.0
+            if self.compliance is not None and not own:
+                overlap &= ~self.compliance.yielding[near.j]
+            overlapping = near.subset(overlap)
+            if len(overlapping.i):
+                parts.append((ctx.clearance_jacobian(overlapping, own), overlapping.clearance))
+        if not parts:
             return None
-        push = np.minimum(-overlapping.clearance + 0.002, self.rate)
-        return TaskRows(ctx.clearance_jacobian(overlapping), push, np.full(len(push), self.weight))
+        push = np.minimum(-np.concatenate([c for _, c in parts]) + 0.002, self.rate)
+        return TaskRows(np.concatenate([J for J, _ in parts]), push, np.full(len(push), self.weight))
+
+
+@dataclass
+class YieldTask(Task):
+    """A yielding defender (its own step): where the attacker pressed a yielding segment past contact
+    or pushed its writhe past σ (``Compliance``, allowed in the attacker's step), give way.
+
+    Contact rows: ∇clearance·x ≈ min(skin − clearance, ``rate``) — the pressed point moves out along the
+    contact normal by the penetration. Writhe rows: G_ij x ≈ −sign(T_ij)·min(|T_ij| − σ, ``writhe_rate``)
+    — back under the bound, weighted ``writhe_scale`` times the contact weight (writhe per metre of
+    approach is ~5–20 at these distances). Weights are the segment's ``Compliance.weight``, below a
+    drag's, so a player's drag holds a limb against the pressure; the limits stay hard either way.
+
+    Giving way is passive: while anything is pressed, one row per tangle in ``hold`` keeps its writhe,
+    1ᵀG_block x ≈ 0 (weight ``hold_weight``), so the defender's own step does not twist the attack's
+    tangles back and forth (it did: the arm drag's writhe swung between −0.16 and −0.58 around −0.3).
+    The Duel passes no tangles while the player drags.
+    """
+
+    compliance: Compliance
+    hold: tuple[Tangle, ...] = ()
+    rate: float = 0.01  # m per tick
+    writhe_rate: float = 0.02  # per tick
+    writhe_scale: float = 0.2
+    hold_weight: float = 20.0
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        c = self.compliance
+        contacts = c.contacts(ctx)
+        pressed = c.pressed_writhe(ctx)
+        if len(contacts.i) == 0 and len(pressed) == 0:
+            return None
+        G = ctx.dT_dq.reshape(-1, ctx.dof)
+        t = ctx.T.ravel()[pressed]
+        n_def = ctx.T.shape[1]
+        A = [ctx.clearance_jacobian(contacts), G[pressed]]
+        b = [np.minimum(c.skin - contacts.clearance, self.rate),
+             -np.sign(t) * np.minimum(np.abs(t) - c.sigma_bound, self.writhe_rate)]
+        w = [c.weight[contacts.j], self.writhe_scale * c.weight[pressed % n_def]]
+        for tangle in self.hold:
+            index, _ = ctx.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+            A.append(G[index].sum(axis=0)[None, :])
+            b.append(np.zeros(1))
+            w.append(np.array([self.hold_weight]))
+        return TaskRows(np.concatenate(A), np.concatenate(b), np.concatenate(w))
 
 
 @dataclass
