@@ -51,19 +51,30 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _cmd_sim(args: argparse.Namespace) -> int:
     import json
+    from pathlib import Path
 
     from topowrestle.body import load_skeleton
-    from topowrestle.control.moves import MoveError, load_moves
+    from topowrestle.control.moves import MoveError, load_move, load_moves
     from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
 
     skeleton = load_skeleton()
+    # A path (it names a file, or has a directory part or a .json suffix) is read from anywhere and
+    # need not be named after its move; anything else is a built-in move's name.
+    as_path = Path(args.move)
+    move_path = None
     try:
-        moves = load_moves(skeleton)
+        if as_path.suffix == ".json" or len(as_path.parts) > 1 or as_path.is_file():
+            move_path = str(as_path.resolve())
+            move = load_move(as_path, skeleton, match_name=False)
+        else:
+            moves = load_moves(skeleton)
+            if args.move not in moves:
+                print(f"topowrestle sim: unknown move {args.move!r}; known: {', '.join(moves)} "
+                      f"(or give a move file's path)", file=sys.stderr)
+                return 2
+            move = moves[args.move]
     except MoveError as exc:
         print(f"topowrestle sim: {exc}", file=sys.stderr)
-        return 2
-    if args.move not in moves:
-        print(f"topowrestle sim: unknown move {args.move!r}; known: {', '.join(moves)}", file=sys.stderr)
         return 2
     kind, *rest = args.defender
     if kind not in ("idle", "kneel", "drag-script") or (kind == "drag-script") != (len(rest) == 1) or len(rest) > 1:
@@ -80,8 +91,8 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         if not args.json and sys.stderr.isatty():
             print(f"\r  simulating: tick {tick}/{total}", end="", file=sys.stderr, flush=True)
 
-    result = run_scenario(skeleton, moves[args.move], script, args.ticks, dt=1.0 / args.hz, solver=args.solver,
-                          record=args.record is not None, on_progress=progress)
+    result = run_scenario(skeleton, move, script, args.ticks, dt=1.0 / args.hz, solver=args.solver,
+                          record=args.record is not None, on_progress=progress, move_path=move_path)
     if not args.json and sys.stderr.isatty():
         print(file=sys.stderr)
     if args.record:
@@ -91,7 +102,7 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         print(json.dumps(summary, indent=2))
         return 0
     article = "an" if kind[0] in "aeiou" else "a"
-    print(f"{args.move} against {article} {kind} defender: {args.ticks} ticks "
+    print(f"{move.name}{f' ({move_path})' if move_path else ''} against {article} {kind} defender: {args.ticks} ticks "
           f"({summary['simulated_seconds']} s at {args.hz:g} Hz), solver {args.solver}")
     for label, c in summary["tangles"].items():
         print(f"  {label:24s} writhe {c['writhe']:+.3f} (target {c['target_writhe']:+.3f})  center "
@@ -149,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS
 
     sim = sub.add_parser("sim", help="run a move against a scripted defender, headless, and report")
-    sim.add_argument("--move", required=True, help="a move name from shared/moves")
+    sim.add_argument("--move", required=True, metavar="NAME|PATH",
+                     help="a built-in move's name (shared/moves) or the path of a move file anywhere")
     sim.add_argument("--defender", nargs="+", default=["idle"], metavar="KIND",
                      help="idle | kneel | drag-script FILE (default: idle)")
     sim.add_argument("--react-at", type=_bounded(float, 0.0, 3600.0), default=0.2, metavar="S",

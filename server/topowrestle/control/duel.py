@@ -27,6 +27,7 @@ from topowrestle.control.limits import (
 )
 from topowrestle.control.moves import Move
 from topowrestle.control.qp import DEFAULT_SOLVER, QPSolver, make_solver
+from topowrestle.control.reach import clamp_goal
 from topowrestle.control.step import StepReport, StepSettings, take_step
 from topowrestle.control.tasks import (
     BalanceTask,
@@ -99,6 +100,9 @@ class Wrestler:
     walk: tuple[float, float, float] = (0.0, 0.0, 0.0)  # forward m/s, left m/s, turn rad/s (body frame)
     ik_mode: bool = False
     ik_writhes: dict[Tangle, float] = field(default_factory=dict)
+    #: Commanded coordinates per chain pair (attacker chain, defender chain): where the attacker's
+    #: target is this tick. They start at the measured ones and step from there toward the goal.
+    commanded: dict[tuple[str, str], TopologyCoordinates] = field(default_factory=dict)
     failures: int = 0
 
 
@@ -198,6 +202,7 @@ class Duel:
         (the FSM builder untangles a limb by lowering its held writhe toward 0 tick by tick)."""
         w = self.wrestlers[self.attacker]
         w.ik_mode = bool(on) and self.move is not None
+        w.commanded.clear()
         chosen = writhes or {}
         T = self._pair.T
         w.ik_writhes = {t: float(chosen[t]) if t in chosen else float(tangle_block(self.skeleton, T, t).sum())
@@ -264,7 +269,12 @@ class Duel:
                 tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
             else:
                 for tangle, measured in self.tangle_coordinates():
-                    tasks.append(WritheTask(tangle, approach(measured, tangle.coordinates, self.dt)))
+                    key = (tangle.attacker_chain, tangle.defender_chain)
+                    previous = w.commanded.get(key, measured)
+                    target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
+                                      clamp_goal(tangle), self.dt)
+                    w.commanded[key] = target
+                    tasks.append(WritheTask(tangle, target))
         return tasks
 
     def tick(self) -> TickReport:

@@ -9,6 +9,10 @@ A move file is JSON under ``shared/moves/`` (format documented in ``shared/moves
 
 ``relation`` places the attacker relative to the defender's root frame: ``behind`` (same heading,
 ``distance`` metres back), ``front`` (facing it), ``left`` / ``right`` (at its side, facing it).
+
+A move may instead carry a ``designed_posture`` (both wrestlers' keyframe, paper §4.3;
+``topowrestle.control.postures``): its tangles then name only their chains and their goals are
+measured on that posture.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 
 from topowrestle import SHARED_DIR
 from topowrestle.body import Skeleton
+from topowrestle.control.postures import DesignedPosture, PostureError, parse_designed_posture, posture_goals
 from topowrestle.control.tasks import Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
@@ -66,8 +71,16 @@ class Move:
     start: Placement
     tangles: tuple[Tangle, ...]
     description: str = ""
+    #: The keyframe the tangles' goals were measured on (None: the goals were typed).
+    designed_posture: DesignedPosture | None = None
 
     def to_dict(self) -> dict:
+        if self.designed_posture is not None:  # the goals follow from the posture: only chains are written
+            return {**self._typed_dict(), "designed_posture": self.designed_posture.to_dict(),
+                    "tangles": [{"attacker": t.attacker_chain, "defender": t.defender_chain} for t in self.tangles]}
+        return self._typed_dict()
+
+    def _typed_dict(self) -> dict:
         return {
             "format": MOVE_FORMAT,
             "name": self.name,
@@ -109,7 +122,13 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     raw_tangles = data.get("tangles")
     if not isinstance(raw_tangles, list) or not 1 <= len(raw_tangles) <= 6:
         raise MoveError("tangles must be a list of 1 to 6 tangles")
-    tangles, seen = [], set()
+    designed = None
+    if "designed_posture" in data:
+        try:
+            designed = parse_designed_posture(data["designed_posture"], skeleton)
+        except PostureError as exc:
+            raise MoveError(str(exc)) from exc
+    checked: list[tuple[dict, tuple[str, str]]] = []
     for k, raw in enumerate(raw_tangles):
         where = f"tangles[{k}]"
         if not isinstance(raw, dict):
@@ -118,32 +137,55 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
         for role, chain in zip(("attacker", "defender"), chains, strict=True):
             if chain not in skeleton.chains:
                 raise MoveError(f"{where}.{role} must be one of {sorted(skeleton.chains)}, got {chain!r}")
-        if chains in seen:
+        if chains in (c for _, c in checked):
             raise MoveError(f"{where} repeats the chain pair {chains}")
-        seen.add(chains)
-        center = raw.get("center")
-        if not isinstance(center, list | tuple) or len(center) != 2:
-            raise MoveError(f"{where}.center must be two numbers")
-        tangles.append(Tangle(
-            chains[0], chains[1],
-            _number(raw.get("writhe"), f"{where}.writhe", -3.0, 3.0),
-            (_number(center[0], f"{where}.center[0]", -0.5, 0.5), _number(center[1], f"{where}.center[1]", -0.5, 0.5)),
-            _number(raw.get("density"), f"{where}.density", -math.pi / 4, math.pi / 4),
-        ))
+        if designed is not None and set(raw) & GOAL_KEYS:
+            raise MoveError(f"{where}: with a designed_posture the goals come from the posture; give only "
+                            f"attacker and defender, not {sorted(set(raw) & GOAL_KEYS)}")
+        checked.append((raw, (str(chains[0]), str(chains[1]))))
+    if designed is None:
+        tangles = [_typed_tangle(raw, chains, f"tangles[{k}]") for k, (raw, chains) in enumerate(checked)]
+    else:
+        pairs = [chains for _, chains in checked]
+        try:
+            goals = posture_goals(skeleton, designed, pairs)
+        except PostureError as exc:
+            raise MoveError(str(exc)) from exc
+        tangles = [Tangle(a, d, g.writhe, g.center, g.density) for (a, d), g in zip(pairs, goals, strict=True)]
     description = data.get("description", "")
     if not isinstance(description, str):
         raise MoveError("description must be a string")
-    return Move(name, display.strip(), placement, tuple(tangles), description)
+    return Move(name, display.strip(), placement, tuple(tangles), description, designed)
 
 
-def load_move(path: Path, skeleton: Skeleton) -> Move:
-    """Load and validate one move file; the file's stem must equal the move's name."""
+#: A tangle's typed goal fields (absent when a designed posture gives the goals).
+GOAL_KEYS = {"writhe", "center", "density"}
+
+
+def _typed_tangle(raw: dict, chains: tuple[str, str], where: str) -> Tangle:
+    center = raw.get("center")
+    if not isinstance(center, list | tuple) or len(center) != 2:
+        raise MoveError(f"{where}.center must be two numbers")
+    return Tangle(
+        chains[0], chains[1],
+        _number(raw.get("writhe"), f"{where}.writhe", -3.0, 3.0),
+        (_number(center[0], f"{where}.center[0]", -0.5, 0.5), _number(center[1], f"{where}.center[1]", -0.5, 0.5)),
+        _number(raw.get("density"), f"{where}.density", -math.pi / 4, math.pi / 4),
+    )
+
+
+def load_move(path: Path, skeleton: Skeleton, match_name: bool = True) -> Move:
+    """Load and validate one move file; the file's stem must equal the move's name (a library's rule;
+    ``match_name=False`` for a variant tried from anywhere, ``topowrestle sim --move PATH``)."""
     try:
         data = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise MoveError(f"cannot read move {path}: {exc}") from exc
-    move = parse_move(data, skeleton)
-    if move.name != Path(path).stem:
+    try:
+        move = parse_move(data, skeleton)
+    except MoveError as exc:
+        raise MoveError(f"{path}: {exc}") from exc
+    if match_name and move.name != Path(path).stem:
         raise MoveError(f"{path}: the file name must be {move.name}.json")
     return move
 

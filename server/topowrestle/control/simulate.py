@@ -10,7 +10,8 @@ its position then plus ``offset`` (world metres), reached linearly over ``durati
 for ``hold`` seconds more. ``idle`` is the empty script; ``kneel`` drops the pelvis 0.45 m.
 
 A record (``--record FILE``) is JSON: ``{"format": "topowrestle-record", "version": 1, "dt": s,
-"dof_names": [...42], "move": name, "ticks": [{"tick": k, "time": s, "attacker": 0|1,
+"dof_names": [...42], "move": name, "move_path": the move file's absolute path or null (a built-in
+move given by name), "ticks": [{"tick": k, "time": s, "attacker": 0|1,
 "q": [[42 floats], [42 floats]]}, ...]}`` — wrestler 0 is the attacker, wrestler 1 the defender;
 tick 0 is the start placement.
 """
@@ -109,11 +110,13 @@ class ScenarioResult:
     tick_seconds: np.ndarray
     records: list[dict] = field(default_factory=list)
     events: list[tuple[int, str]] = field(default_factory=list)  # (tick, event), e.g. "escaped"
+    move_path: str | None = None  # the move file run (``sim --move PATH``); None for a built-in move by name
 
     def summary(self) -> dict:
         ms = self.tick_seconds * 1e3
         return {
             "move": self.move,
+            "move_path": self.move_path,
             "ticks": self.ticks,
             "simulated_seconds": round(self.ticks * self.dt, 3),
             "tangles": self.coordinates,
@@ -142,9 +145,11 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
-                 on_progress: Callable[[int, int], None] | None = None) -> ScenarioResult:
+                 on_progress: Callable[[int, int], None] | None = None,
+                 move_path: str | None = None) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
+    ``move_path`` (optional) names the file the move came from, for the report and the record.
     ``on_progress(tick, ticks)`` is called every 30 ticks (feedback for long runs)."""
     q_att, q_def = start_configurations(skeleton, move)
     duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver)
@@ -205,11 +210,11 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
         }
     failures = sum(w.failures for w in duel.wrestlers)
     return ScenarioResult(move.name, dt, ticks, writhe, coordinates, max_abs_T, max_jump, min_clearance,
-                          min_floor, joint_violation, finite, failures, tick_seconds, records, events)
+                          min_floor, joint_violation, finite, failures, tick_seconds, records, events, move_path)
 
 
 def write_record(path: Path, skeleton: Skeleton, result: ScenarioResult) -> None:
     """Write a scenario's per-tick configurations (format in this module's docstring)."""
     doc = {"format": "topowrestle-record", "version": 1, "dt": result.dt, "dof_names": list(skeleton.dof_names),
-           "move": result.move, "ticks": result.records}
+           "move": result.move, "move_path": result.move_path, "ticks": result.records}
     Path(path).write_text(json.dumps(doc))

@@ -16,7 +16,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton
 from topowrestle.control.context import StepContext
-from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
+from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, topology_coordinates_and_gradient
 
 
 @dataclass(frozen=True)
@@ -72,15 +72,26 @@ class WritheTask(Task):
     target: TopologyCoordinates
     element_weight: float = 5.0
     writhe_weight: float = 200.0
+    coordinate_weight: float = 300.0
+    max_center_error: float = 0.1
+    max_density_error: float = 0.2
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
         T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
         G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
-        b = T_d.ravel() - ctx.T.reshape(-1)[index]
-        A = np.vstack([G, G.sum(axis=0)])
-        weight = np.append(np.full(len(b), self.element_weight), self.writhe_weight)
-        return TaskRows(A, np.append(b, b.sum()), weight)
+        T_block = ctx.T.reshape(-1)[index]
+        b = T_d.ravel() - T_block
+        measured, dC, anisotropy = topology_coordinates_and_gradient(T_block.reshape(n1, n2))
+        mass = float(np.abs(T_block).sum())
+        scale = np.array([mass, mass, mass * anisotropy])
+        error = np.array([self.target.center[0] - measured.center[0], self.target.center[1] - measured.center[1],
+                          self.target.density - measured.density])
+        limit = np.array([self.max_center_error, self.max_center_error, self.max_density_error])
+        A = np.vstack([G, G.sum(axis=0), scale[:, None] * (dC.reshape(3, -1) @ G)])
+        weight = np.concatenate([np.full(len(b), self.element_weight), [self.writhe_weight],
+                                 np.full(3, self.coordinate_weight)])
+        return TaskRows(A, np.concatenate([b, [b.sum()], scale * np.clip(error, -limit, limit)]), weight)
 
 
 @dataclass

@@ -21,6 +21,7 @@ from topowrestle.topology.coordinates import (
     base_writhe_matrix,
     desired_writhe_matrix,
     topology_coordinates,
+    topology_coordinates_and_gradient,
 )
 from topowrestle.topology.gli import (
     GLI_EPS,
@@ -45,6 +46,7 @@ __all__ = [
     "gli_and_gradient",
     "gli_gradient",
     "topology_coordinates",
+    "topology_coordinates_and_gradient",
     "writhe_jacobian",
     "writhe_matrix",
     "writhe_matrix_and_gradient",

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
+__all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates",
+           "topology_coordinates_and_gradient"]
 
 #: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in spec §2): center and density 0.
 MASS_EPS = 1e-12
@@ -233,3 +234,48 @@ def _desired(n1: int, n2: int, w: float, c1: float, c2: float, d: float) -> np.n
         return np.zeros((n1, n2))
     grid *= w / total
     return grid
+
+
+def topology_coordinates_and_gradient(T: ArrayLike) -> tuple[TopologyCoordinates, np.ndarray, float]:
+    """:func:`topology_coordinates` of T (n1, n2) with the derivative of (c1, c2, d) w.r.t. every T_ij.
+
+    Returns ``(coordinates, gradient, anisotropy)``: ``gradient`` (3, n1, n2) holds ∂c1/∂T, ∂c2/∂T and
+    ∂d/∂T (the writhe's is 1 everywhere); ``anisotropy`` ∈ [0, 1] is √((μuu − μvv)² + 4μuv²) / (μuu + μvv),
+    1 for a line of cells, 0 where the spread is isotropic and the density undefined (there its
+    derivative is large and meaningless, so callers weigh density rows by it).
+
+    With m = |T|, s = sign T and M = Σm (spec §2), differentiating the moments (the terms through the
+    means vanish because Σ m (u − ū) = Σ m (v − v̄) = 0):
+    ``∂c1/∂m_ij = (v_i − v̄)/M``, ``∂c2/∂m_ij = (u_j − ū)/M``,
+    ``∂μab/∂m_ij = ((a − ā)(b − b̄) − μab)/M`` for a, b ∈ {u, v},
+    ``∂θ = ½ (X ∂Y − Y ∂X)/(X² + Y²)`` with X = μuu − μvv, Y = 2μuv, ``∂d = sign(θ) ∂θ`` (the fold),
+    and ∂/∂T_ij = s_ij ∂/∂m_ij. Where M ≈ 0 the gradient is 0 (center and density are defined as 0);
+    where the spread is isotropic the density's row is 0.
+    """
+    arr = _as_writhe_matrix(T)
+    coords = topology_coordinates(arr)
+    n1, n2 = arr.shape
+    gradient = np.zeros((3, n1, n2))
+    m = np.abs(arr)
+    mass = float(m.sum())
+    if mass <= MASS_EPS:
+        return coords, gradient, 0.0
+    sign = np.sign(arr)
+    dv = _cell_centres(n1) - (coords.center[0] + 0.5)  # v_i − v̄ (rows)
+    du = _cell_centres(n2) - (coords.center[1] + 0.5)  # u_j − ū (columns)
+    gradient[0] = sign * (dv[:, None] / mass)
+    gradient[1] = sign * (du[None, :] / mass)
+    rows, cols = m.sum(axis=1), m.sum(axis=0)
+    mu_uu = float(cols @ (du * du)) / mass
+    mu_vv = float(rows @ (dv * dv)) / mass
+    mu_uv = float(dv @ m @ du) / mass
+    X, Y = mu_uu - mu_vv, 2.0 * mu_uv
+    r2, spread = X * X + Y * Y, mu_uu + mu_vv
+    if spread <= SPREAD_EPS or math.sqrt(r2) <= ISOTROPY_EPS * spread:
+        return coords, gradient, 0.0
+    dX = ((du * du)[None, :] - (dv * dv)[:, None] - X) / mass
+    dY = 2.0 * (np.outer(dv, du) - mu_uv) / mass
+    theta = 0.5 * math.atan2(Y, X)
+    fold = 1.0 if theta >= 0.0 else -1.0
+    gradient[2] = sign * (fold * 0.5 * (X * dY - Y * dX) / r2)
+    return coords, gradient, min(1.0, math.sqrt(r2) / spread)

@@ -1,0 +1,49 @@
+"""The reachable range of center and density per chain-pair kind, and what a goal outside it becomes.
+
+Measured, not derived (``docs/control.md`` §"Steering center and density" gives the sweep): each
+built-in move with its tangles' (c, d) goals set over a grid, 420 ticks against an idle defender, the
+reached coordinates read with ``topology_coordinates`` on the final poses. A box below is where every
+sampled goal was reached within 0.1 (center) and 0.15 (density) with the writhe within 0.1. Outside
+it the attacker's QP settles in another local minimum of the same writhe (the fold of the density
+angle, the other body in the way) and the writhe itself starts to suffer, so the Duel clamps a goal's
+center and density into the box of its chain pair (``clamp_goal``); the writhe goal is never
+changed. Pairs not measured (legs, torso × torso, …) keep the format's full range: best effort.
+"""
+
+from __future__ import annotations
+
+import math
+
+from topowrestle.control.tasks import Tangle
+from topowrestle.topology import TopologyCoordinates
+
+#: (attacker chain kind, defender chain kind) → ((c1 lo, c2 lo, d lo), (c1 hi, c2 hi, d hi)).
+#: Chain kinds: "arm" for left_arm / right_arm, else the chain's own name.
+REACHABLE: dict[tuple[str, str], tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    ("arm", "torso"): ((-0.1, 0.05, 0.3), (0.05, 0.12, 0.5)),
+    ("arm", "neck_head"): ((0.1, 0.1, -0.45), (0.15, 0.15, -0.3)),
+    ("arm", "arm"): ((0.05, 0.05, -0.3), (0.15, 0.15, 0.4)),
+}
+#: The move format's ranges: what an unmeasured pair may ask for.
+FULL_RANGE = ((-0.5, -0.5, -math.pi / 4), (0.5, 0.5, math.pi / 4))
+
+
+def chain_kind(chain: str) -> str:
+    return "arm" if chain in ("left_arm", "right_arm") else chain
+
+
+def reachable_range(tangle: Tangle) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """((c1, c2, d) lower, (c1, c2, d) upper) of the tangle's chain pair (``FULL_RANGE`` if unmeasured)."""
+    return REACHABLE.get((chain_kind(tangle.attacker_chain), chain_kind(tangle.defender_chain)), FULL_RANGE)
+
+
+def clamp_goal(tangle: Tangle) -> TopologyCoordinates:
+    """The goal the attacker steers to: the tangle's writhe, its center and density clamped into the
+    reachable range of its chain pair."""
+    lo, hi = reachable_range(tangle)
+
+    def clamp(value: float, k: int) -> float:
+        return min(max(value, lo[k]), hi[k])
+
+    return TopologyCoordinates(tangle.writhe, (clamp(tangle.center[0], 0), clamp(tangle.center[1], 1)),
+                               clamp(tangle.density, 2))
