@@ -14,7 +14,7 @@ import pytest
 from topowrestle.body import load_skeleton
 from topowrestle.control.duel import Duel
 from topowrestle.control.moves import MoveError, load_moves, parse_move
-from topowrestle.control.reach import clamp_goal, reachable_range
+from topowrestle.control.reach import reachable_range
 from topowrestle.control.simulate import run_scenario, start_configurations, tangle_label
 from topowrestle.control.tasks import tangle_block
 from topowrestle.topology import topology_coordinates, topology_coordinates_and_gradient, writhe_matrix
@@ -117,19 +117,22 @@ def test_far_apart_goals_give_far_apart_reached_values(skeleton, moves):
         assert high["center"][0] - low["center"][0] >= 0.5 * (hi[0] - lo[0]), (move_name, low, high)
 
 
-def test_a_goal_outside_the_reachable_range_is_clamped_into_it_and_the_writhe_kept(moves):
-    tangle = moves["rear_bear_hug"].tangles[0]
-    lo, hi = reachable_range(tangle)
-    wild = dataclasses.replace(tangle, center=(-0.5, 0.5), density=-math.pi / 4)
-    goal = clamp_goal(wild)
-    assert goal.writhe == tangle.writhe and goal.center == (lo[0], hi[1]) and goal.density == lo[2]
-    inside = dataclasses.replace(tangle, center=((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2), density=hi[2])
-    assert clamp_goal(inside) == inside.coordinates
+def test_a_goal_outside_the_reachable_range_costs_its_shape_never_the_writhe(skeleton, moves):
+    """Best effort, writhe first: a center far outside the arm × neck range (the twist at the shoulder
+    and the neck's root) is not reached, but the hold's writhe is."""
+    move = moves["side_headlock"]
+    lo, _ = reachable_range(move.tangles[0])
+    goals = [((-0.15, -0.15), -0.4), (move.tangles[1].center, move.tangles[1].density)]
+    assert lo[0] > -0.15
+    result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS)
+    sound(result)
+    for tangle in move.tangles:
+        assert abs(result.coordinates[tangle_label(tangle)]["writhe"] - tangle.writhe) <= 0.1
 
 
 def test_commanded_center_and_density_step_from_the_previous_command_not_from_the_measured(skeleton, moves):
     """The cause of inert c and d: targets rebuilt each tick from the measured coordinates. The Duel
-    keeps its own commanded c and d, moving by at most the rates per tick toward the (clamped) goal."""
+    keeps its own commanded c and d, moving by at most the rates per tick toward the goal."""
     move = moves["rear_bear_hug"]
     duel = Duel(skeleton, *start_configurations(skeleton, move))
     duel.set_roles(0, move)
@@ -139,7 +142,7 @@ def test_commanded_center_and_density_step_from_the_previous_command_not_from_th
         commanded.append(dict(duel.wrestlers[0].commanded))
     key = (move.tangles[0].attacker_chain, move.tangles[0].defender_chain)
     density = np.array([c[key].density for c in commanded])
-    goal = clamp_goal(move.tangles[0]).density
+    goal = move.tangles[0].density
     steps = np.abs(np.diff(density))
     assert steps.max() <= 0.6 / 60 + 1e-12  # DENSITY_RATE per tick
     assert np.all(np.diff(np.abs(goal - density)) <= 1e-12)  # monotone toward the goal, never reset

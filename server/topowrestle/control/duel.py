@@ -27,7 +27,6 @@ from topowrestle.control.limits import (
 )
 from topowrestle.control.moves import Move
 from topowrestle.control.qp import DEFAULT_SOLVER, QPSolver, make_solver
-from topowrestle.control.reach import clamp_goal
 from topowrestle.control.step import StepReport, StepSettings, take_step
 from topowrestle.control.tasks import (
     BalanceTask,
@@ -272,7 +271,7 @@ class Duel:
                     key = (tangle.attacker_chain, tangle.defender_chain)
                     previous = w.commanded.get(key, measured)
                     target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
-                                      clamp_goal(tangle), self.dt)
+                                      tangle.coordinates, self.dt)
                     w.commanded[key] = target
                     tasks.append(WritheTask(tangle, target))
         return tasks

@@ -1,13 +1,16 @@
-"""The reachable range of center and density per chain-pair kind, and what a goal outside it becomes.
+"""The reachable range of center and density per chain-pair kind (measured; documentation and tests).
 
 Measured, not derived (``docs/control.md`` §"Steering center and density" gives the sweep): each
 built-in move with its tangles' (c, d) goals set over a grid, 420 ticks against an idle defender, the
 reached coordinates read with ``topology_coordinates`` on the final poses. A box below is where every
-sampled goal was reached within 0.1 (center) and 0.15 (density) with the writhe within 0.1. Outside
-it the attacker's QP settles in another local minimum of the same writhe (the fold of the density
-angle, the other body in the way) and the writhe itself starts to suffer, so the Duel clamps a goal's
-center and density into the box of its chain pair (``clamp_goal``); the writhe goal is never
-changed. Pairs not measured (legs, torso × torso, …) keep the format's full range: best effort.
+sampled goal was reached within 0.1 (center) and 0.15 (density) with the writhe within 0.1.
+Other placements reach further (the arm drag's left arm × left arm reaches c1 = 0.21).
+
+A goal outside the range is not clamped: it is steered toward on a best-effort basis, writhe first
+(``WritheTask`` steers the shape only while the tangle's writhe is near its goal, and only along the
+writhe's level set), so the hold is kept and the shape ends in the nearest local minimum the QP finds
+(the fold of the density angle, the other body in the way). Pairs not measured (legs, torso × torso,
+…) have the format's full range as their documented range: best effort.
 """
 
 from __future__ import annotations
@@ -15,7 +18,6 @@ from __future__ import annotations
 import math
 
 from topowrestle.control.tasks import Tangle
-from topowrestle.topology import TopologyCoordinates
 
 #: (attacker chain kind, defender chain kind) → ((c1 lo, c2 lo, d lo), (c1 hi, c2 hi, d hi)).
 #: Chain kinds: "arm" for left_arm / right_arm, else the chain's own name.
@@ -35,15 +37,3 @@ def chain_kind(chain: str) -> str:
 def reachable_range(tangle: Tangle) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """((c1, c2, d) lower, (c1, c2, d) upper) of the tangle's chain pair (``FULL_RANGE`` if unmeasured)."""
     return REACHABLE.get((chain_kind(tangle.attacker_chain), chain_kind(tangle.defender_chain)), FULL_RANGE)
-
-
-def clamp_goal(tangle: Tangle) -> TopologyCoordinates:
-    """The goal the attacker steers to: the tangle's writhe, its center and density clamped into the
-    reachable range of its chain pair."""
-    lo, hi = reachable_range(tangle)
-
-    def clamp(value: float, k: int) -> float:
-        return min(max(value, lo[k]), hi[k])
-
-    return TopologyCoordinates(tangle.writhe, (clamp(tangle.center[0], 0), clamp(tangle.center[1], 1)),
-                               clamp(tangle.density, 2))

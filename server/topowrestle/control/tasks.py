@@ -75,6 +75,7 @@ class WritheTask(Task):
     coordinate_weight: float = 300.0
     max_center_error: float = 0.1
     max_density_error: float = 0.2
+    writhe_first: float = 0.05
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
@@ -84,11 +85,22 @@ class WritheTask(Task):
         b = T_d.ravel() - T_block
         measured, dC, anisotropy = topology_coordinates_and_gradient(T_block.reshape(n1, n2))
         mass = float(np.abs(T_block).sum())
-        scale = np.array([mass, mass, mass * anisotropy])
+        # The writhe first: the shape is steered in full only while the writhe is within
+        # ``writhe_first`` of the tangle's goal, and not at all beyond twice that (a goal outside the
+        # reachable range then costs its shape, never the hold).
+        gate = min(1.0, max(0.0, 2.0 - abs(self.tangle.writhe - float(T_block.sum())) / self.writhe_first))
+        scale = np.array([mass, mass, mass * anisotropy]) * gate
         error = np.array([self.target.center[0] - measured.center[0], self.target.center[1] - measured.center[1],
                           self.target.density - measured.density])
         limit = np.array([self.max_center_error, self.max_center_error, self.max_density_error])
-        A = np.vstack([G, G.sum(axis=0), scale[:, None] * (dC.reshape(3, -1) @ G)])
+        g = G.sum(axis=0)  # ∂w/∂q
+        C = scale[:, None] * (dC.reshape(3, -1) @ G)
+        # Center and density move along the writhe's level set: their rows lose their component along
+        # ∂w/∂q, so they can never trade the writhe (the hold) for a better shape.
+        gg = float(g @ g)
+        if gg > 1e-18:
+            C -= np.outer(C @ g, g / gg)
+        A = np.vstack([G, g, C])
         weight = np.concatenate([np.full(len(b), self.element_weight), [self.writhe_weight],
                                  np.full(3, self.coordinate_weight)])
         return TaskRows(A, np.concatenate([b, [b.sum()], scale * np.clip(error, -limit, limit)]), weight)
