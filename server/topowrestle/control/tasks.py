@@ -58,14 +58,25 @@ def tangle_block(skeleton: Skeleton, T: np.ndarray, tangle: Tangle) -> np.ndarra
 
 @dataclass
 class WritheTask(Task):
-    """Track the desired writhe matrix T_d of one chain pair (eq. 3–4, 10–13).
+    """Track the desired writhe matrix T_d of one chain pair (eq. 3–4, 10–13), and its center and density.
 
     ``target`` holds this tick's commanded coordinates (the move controller moves them toward the
     goal at a bounded rate). The slack cost δᵀ W_δ δ uses W_δ = ``element_weight``·I +
-    ``writhe_weight``·11ᵀ: the first spreads the twist like T_d (center and density), the second
-    weighs the total writhe Σδ on its own. With the diagonal term alone the tracking stalls wherever
-    the element-wise pull presses a limb into the other body; the total writhe keeps pulling along
-    the directions that wrap around it (found in the rear-choke scenario).
+    ``writhe_weight``·11ᵀ: the first spreads the twist like T_d, the second weighs the total writhe
+    Σδ on its own. With the diagonal term alone the tracking stalls wherever the element-wise pull
+    presses a limb into the other body; the total writhe keeps pulling along the directions that wrap
+    around it (found in the rear-choke scenario).
+
+    The element rows alone leave center and density loose: the bodies cannot make T_d element for
+    element, and the least-squares fit of a shape they cannot make has other moments than the shape
+    (on 4 × 2 blocks T_d itself measures back coarsely). So three **coordinate rows** make the
+    moments the goal: M·∂c1/∂q x ≈ M·(c1* − c1), likewise c2, and M·a·∂d/∂q x ≈ M·a·(d* − d), with
+    the analytic ∂(c, d)/∂T (``topology_coordinates_and_gradient``) through G, M = Σ|T| (writhe units,
+    like the element rows) and a the anisotropy (the density is undefined on an isotropic spread).
+    The writhe comes first: these rows act only along the writhe's level set (their component along
+    ∂w/∂q is removed) and only while the writhe is near the tangle's goal (full weight within
+    ``writhe_first``, none beyond twice that), so a shape goal out of reach costs the shape, never
+    the hold.
     """
 
     tangle: Tangle
@@ -83,27 +94,29 @@ class WritheTask(Task):
         G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
         T_block = ctx.T.reshape(-1)[index]
         b = T_d.ravel() - T_block
-        measured, dC, anisotropy = topology_coordinates_and_gradient(T_block.reshape(n1, n2))
-        mass = float(np.abs(T_block).sum())
-        # The writhe first: the shape is steered in full only while the writhe is within
-        # ``writhe_first`` of the tangle's goal, and not at all beyond twice that (a goal outside the
-        # reachable range then costs its shape, never the hold).
+        g = G.sum(axis=0)  # ∂w/∂q
         gate = min(1.0, max(0.0, 2.0 - abs(self.tangle.writhe - float(T_block.sum())) / self.writhe_first))
-        scale = np.array([mass, mass, mass * anisotropy]) * gate
+        if gate == 0.0:  # still winding the writhe up (most of an attack's approach): no shape rows
+            return TaskRows(np.vstack([G, g]), np.append(b, b.sum()),
+                            np.append(np.full(len(b), self.element_weight), self.writhe_weight))
+        measured, dC, anisotropy = topology_coordinates_and_gradient(T_block.reshape(n1, n2))
+        mass = float(np.abs(T_block).sum()) * gate
+        scale = np.array([mass, mass, mass * anisotropy])
         error = np.array([self.target.center[0] - measured.center[0], self.target.center[1] - measured.center[1],
                           self.target.density - measured.density])
-        limit = np.array([self.max_center_error, self.max_center_error, self.max_density_error])
-        g = G.sum(axis=0)  # ∂w/∂q
-        C = scale[:, None] * (dC.reshape(3, -1) @ G)
-        # Center and density move along the writhe's level set: their rows lose their component along
-        # ∂w/∂q, so they can never trade the writhe (the hold) for a better shape.
+        np.clip(error, -self._limits, self._limits, out=error)
+        C = dC.reshape(3, -1) @ G
+        C *= scale[:, None]
         gg = float(g @ g)
-        if gg > 1e-18:
-            C -= np.outer(C @ g, g / gg)
-        A = np.vstack([G, g, C])
+        if gg > 1e-18:  # along the writhe's level set only
+            C -= np.outer(C @ (g / gg), g)
         weight = np.concatenate([np.full(len(b), self.element_weight), [self.writhe_weight],
                                  np.full(3, self.coordinate_weight)])
-        return TaskRows(A, np.concatenate([b, [b.sum()], scale * np.clip(error, -limit, limit)]), weight)
+        return TaskRows(np.vstack([G, g, C]), np.concatenate([b, [b.sum()], scale * error]), weight)
+
+    @property
+    def _limits(self) -> np.ndarray:
+        return np.array([self.max_center_error, self.max_center_error, self.max_density_error])
 
 
 @dataclass

@@ -252,30 +252,41 @@ def topology_coordinates_and_gradient(T: ArrayLike) -> tuple[TopologyCoordinates
     and ∂/∂T_ij = s_ij ∂/∂m_ij. Where M ≈ 0 the gradient is 0 (center and density are defined as 0);
     where the spread is isotropic the density's row is 0.
     """
-    arr = _as_writhe_matrix(T)
-    coords = topology_coordinates(arr)
+    return _coordinates_and_gradient(_as_writhe_matrix(T))
+
+
+def _coordinates_and_gradient(arr: np.ndarray) -> tuple[TopologyCoordinates, np.ndarray, float]:
+    """:func:`topology_coordinates_and_gradient` without argument checks (the control task's per-tick
+    call): the moments are computed once, for the coordinates and their derivative alike."""
     n1, n2 = arr.shape
+    writhe = float(arr.sum())
     gradient = np.zeros((3, n1, n2))
     m = np.abs(arr)
     mass = float(m.sum())
     if mass <= MASS_EPS:
-        return coords, gradient, 0.0
-    sign = np.sign(arr)
-    dv = _cell_centres(n1) - (coords.center[0] + 0.5)  # v_i − v̄ (rows)
-    du = _cell_centres(n2) - (coords.center[1] + 0.5)  # u_j − ū (columns)
-    gradient[0] = sign * (dv[:, None] / mass)
-    gradient[1] = sign * (du[None, :] / mass)
+        return TopologyCoordinates(writhe, (0.0, 0.0), 0.0), gradient, 0.0
+    v, u = _cell_centres(n1), _cell_centres(n2)
     rows, cols = m.sum(axis=1), m.sum(axis=0)
-    mu_uu = float(cols @ (du * du)) / mass
-    mu_vv = float(rows @ (dv * dv)) / mass
+    v_bar, u_bar = float(rows @ v) / mass, float(cols @ u) / mass
+    dv, du = v - v_bar, u - u_bar  # v_i − v̄ (rows), u_j − ū (columns)
+    du2, dv2 = du * du, dv * dv
+    mu_uu, mu_vv = float(cols @ du2) / mass, float(rows @ dv2) / mass
     mu_uv = float(dv @ m @ du) / mass
+    sign = np.sign(arr) / mass
+    gradient[0] = dv[:, None] * sign
+    gradient[1] = du[None, :] * sign
     X, Y = mu_uu - mu_vv, 2.0 * mu_uv
     r2, spread = X * X + Y * Y, mu_uu + mu_vv
+    center = (v_bar - 0.5, u_bar - 0.5)
     if spread <= SPREAD_EPS or math.sqrt(r2) <= ISOTROPY_EPS * spread:
-        return coords, gradient, 0.0
-    dX = ((du * du)[None, :] - (dv * dv)[:, None] - X) / mass
-    dY = 2.0 * (np.outer(dv, du) - mu_uv) / mass
+        return TopologyCoordinates(writhe, center, 0.0), gradient, 0.0
     theta = 0.5 * math.atan2(Y, X)
     fold = 1.0 if theta >= 0.0 else -1.0
-    gradient[2] = sign * (fold * 0.5 * (X * dY - Y * dX) / r2)
-    return coords, gradient, min(1.0, math.sqrt(r2) / spread)
+    # ∂θ/∂m_ij · M = ½ (X (2 (dv_i du_j − μuv)) − Y (du_j² − dv_i² − X)) / r², the constant terms
+    # (−2Xμuv + YX) included
+    dtheta = np.multiply.outer(dv, du)
+    dtheta *= X
+    dtheta -= 0.5 * Y * (du2[None, :] - dv2[:, None])
+    dtheta += 0.5 * Y * X - X * mu_uv
+    gradient[2] = dtheta * sign * (fold / r2)
+    return TopologyCoordinates(writhe, center, abs(theta) - math.pi / 4), gradient, min(1.0, math.sqrt(r2) / spread)
