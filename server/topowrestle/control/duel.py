@@ -99,8 +99,9 @@ class Wrestler:
     walk: tuple[float, float, float] = (0.0, 0.0, 0.0)  # forward m/s, left m/s, turn rad/s (body frame)
     ik_mode: bool = False
     ik_writhes: dict[Tangle, float] = field(default_factory=dict)
-    #: Commanded coordinates per chain pair (attacker chain, defender chain): where the attacker's
-    #: target is this tick. They start at the measured ones and step from there toward the goal.
+    #: Commanded coordinates per chain pair (attacker chain, defender chain), last tick's target: its
+    #: center and density are stepped on from there (they start at the measured ones when the
+    #: tracking starts); its writhe is not reused (see ``_tasks``). Cleared by a new move and by IK mode.
     commanded: dict[tuple[str, str], TopologyCoordinates] = field(default_factory=dict)
     failures: int = 0
 
@@ -267,6 +268,11 @@ class Duel:
             if w.ik_mode:
                 tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
             else:
+                # Center and density step from the previous *commanded* values: stepped from the measured
+                # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
+                # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
+                # from the measured one, as in the paper: a commanded writhe running ahead would pull
+                # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
                 for tangle, measured in self.tangle_coordinates():
                     key = (tangle.attacker_chain, tangle.defender_chain)
                     previous = w.commanded.get(key, measured)
