@@ -16,7 +16,7 @@ from topowrestle.control.duel import Duel
 from topowrestle.control.moves import MoveError, load_moves, parse_move
 from topowrestle.control.reach import reachable_range
 from topowrestle.control.simulate import run_scenario, start_configurations, tangle_label
-from topowrestle.control.tasks import tangle_block
+from topowrestle.control.tasks import WritheTask, tangle_block
 from topowrestle.topology import topology_coordinates, topology_coordinates_and_gradient, writhe_matrix
 
 
@@ -131,21 +131,34 @@ def test_a_goal_outside_the_reachable_range_costs_its_shape_never_the_writhe(ske
 
 
 def test_commanded_center_and_density_step_from_the_previous_command_not_from_the_measured(skeleton, moves):
-    """The cause of inert c and d: targets rebuilt each tick from the measured coordinates. The Duel
-    keeps its own commanded c and d, moving by at most the rates per tick toward the goal."""
+    """The cause of inert c and d: targets rebuilt each tick from the measured coordinates. Once the
+    tangle's writhe is near its goal, the Duel keeps its own commanded c and d, moving by at most the
+    rates per tick toward the goal; before that (the writhe winding up) they are the measured ones."""
     move = moves["rear_bear_hug"]
+    tangle = move.tangles[0]
+    key = (tangle.attacker_chain, tangle.defender_chain)
     duel = Duel(skeleton, *start_configurations(skeleton, move))
     duel.set_roles(0, move)
-    commanded = []
-    for _ in range(30):
+    for _ in range(300):
         duel.tick()
-        commanded.append(dict(duel.wrestlers[0].commanded))
-    key = (move.tangles[0].attacker_chain, move.tangles[0].defender_chain)
-    density = np.array([c[key].density for c in commanded])
-    goal = move.tangles[0].density
-    steps = np.abs(np.diff(density))
-    assert steps.max() <= 0.6 / 60 + 1e-12  # DENSITY_RATE per tick
-    assert np.all(np.diff(np.abs(goal - density)) <= 1e-12)  # monotone toward the goal, never reset
+        if WritheTask.shape_gate(tangle, float(tangle_block(skeleton, duel.pair.T, tangle).sum())) > 0.0:
+            break
+    else:
+        pytest.fail("the writhe never came near its goal")
+    goal = (-0.1, 0.05, 0.3)  # far from where the bear hug's shape settles by itself (d ≈ 0.7)
+    duel.set_roles(0, with_goals(move, [((goal[0], goal[1]), goal[2])] * 2))
+    commanded = []
+    for _ in range(40):
+        duel.tick()
+        commanded.append(duel.wrestlers[0].commanded[key])
+    density = np.array([c.density for c in commanded])
+    center = np.array([c.center for c in commanded])
+    assert np.abs(np.diff(density)).max() <= 0.6 / 60 + 1e-12  # DENSITY_RATE per tick
+    assert np.abs(np.diff(center, axis=0)).max() <= 0.3 / 60 + 1e-12  # CENTER_RATE per tick
+    assert np.all(np.diff(np.abs(goal[2] - density)) <= 1e-12)  # monotone toward the goal, never reset
+    measured = topology_coordinates(tangle_block(skeleton, duel.pair.T, tangle))
+    assert density[-1] == pytest.approx(goal[2]) and center[-1] == pytest.approx(goal[:2])  # the goal itself,
+    assert abs(measured.density - goal[2]) > 0.6 / 60  # not one step from the measured (the body lags)
     duel.set_roles(0, move)  # a new attack starts again from the measured coordinates
     assert not duel.wrestlers[0].commanded
 

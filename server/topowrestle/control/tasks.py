@@ -75,8 +75,9 @@ class WritheTask(Task):
     like the element rows) and a the anisotropy (the density is undefined on an isotropic spread).
     The writhe comes first: these rows act only along the writhe's level set (their component along
     ∂w/∂q is removed) and only while the writhe is near the tangle's goal (full weight within
-    ``writhe_first``, none beyond twice that), so a shape goal out of reach costs the shape, never
-    the hold.
+    ``writhe_first``·|w_goal|, none beyond twice that: the writhe settles above 92 % of its goal even
+    when the shape fights it, and the match locks at 90 %), so a shape goal out of reach costs the
+    shape, never the hold.
     """
 
     tangle: Tangle
@@ -86,7 +87,7 @@ class WritheTask(Task):
     coordinate_weight: float = 300.0
     max_center_error: float = 0.1
     max_density_error: float = 0.2
-    writhe_first: float = 0.05
+    writhe_first: float = 0.04  # of the goal writhe: the match locks a hold at 90 % of it
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
@@ -95,7 +96,7 @@ class WritheTask(Task):
         T_block = ctx.T.reshape(-1)[index]
         b = T_d.ravel() - T_block
         g = G.sum(axis=0)  # ∂w/∂q
-        gate = min(1.0, max(0.0, 2.0 - abs(self.tangle.writhe - float(T_block.sum())) / self.writhe_first))
+        gate = self.shape_gate(self.tangle, float(T_block.sum()))
         if gate == 0.0:  # still winding the writhe up (most of an attack's approach): no shape rows
             return TaskRows(np.vstack([G, g]), np.append(b, b.sum()),
                             np.append(np.full(len(b), self.element_weight), self.writhe_weight))
@@ -113,6 +114,13 @@ class WritheTask(Task):
         weight = np.concatenate([np.full(len(b), self.element_weight), [self.writhe_weight],
                                  np.full(3, self.coordinate_weight)])
         return TaskRows(np.vstack([G, g, C]), np.concatenate([b, [b.sum()], scale * error]), weight)
+
+    @classmethod
+    def shape_gate(cls, tangle: Tangle, writhe: float) -> float:
+        """How much the shape (center, density) is steered, 0..1, with the tangle's writhe at ``writhe``:
+        1 within ``writhe_first``·|w_goal| of the goal writhe, 0 beyond twice that."""
+        near = max(cls.writhe_first * abs(tangle.writhe), 0.005)
+        return min(1.0, max(0.0, 2.0 - abs(tangle.writhe - writhe) / near))
 
     @property
     def _limits(self) -> np.ndarray:
