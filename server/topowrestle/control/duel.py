@@ -275,8 +275,7 @@ class Duel:
                 # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
                 # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
                 # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
-                # before), so an attack begun from anywhere winds up as it always did (a shape pulled
-                # toward early stalled attacks started away from the start placement).
+                # before), so an attack begun from anywhere winds up as it always did.
                 for tangle, measured in self.tangle_coordinates():
                     key = (tangle.attacker_chain, tangle.defender_chain)
                     if WritheTask.shape_gate(tangle, measured.writhe) == 0.0:

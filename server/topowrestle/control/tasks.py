@@ -75,9 +75,9 @@ class WritheTask(Task):
     like the element rows) and a the anisotropy (the density is undefined on an isotropic spread).
     The writhe comes first: these rows act only along the writhe's level set (their component along
     ∂w/∂q is removed) and only while the writhe is near the tangle's goal (full weight within
-    ``writhe_first``·|w_goal|, none beyond twice that: the writhe settles above 92 % of its goal even
-    when the shape fights it, and the match locks at 90 %), so a shape goal out of reach costs the
-    shape, never the hold.
+    max(``writhe_first``·|w_goal|, 0.005), none beyond twice that: the writhe settles above 96 % of its goal even
+    when the shape fights it; at 4 % the writhe settled near 92 %, and a match's attack could stall
+    short of its lock at 90 %), so a shape goal out of reach costs the shape, never the hold.
     """
 
     tangle: Tangle
@@ -87,7 +87,7 @@ class WritheTask(Task):
     coordinate_weight: float = 300.0
     max_center_error: float = 0.1
     max_density_error: float = 0.2
-    writhe_first: float = 0.04  # of the goal writhe: the match locks a hold at 90 % of it
+    writhe_first: float = 0.01  # of the goal writhe: the match locks a hold at 90 % of it
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
