@@ -89,6 +89,10 @@ class Wrestler:
     walk: tuple[float, float, float] = (0.0, 0.0, 0.0)  # forward m/s, left m/s, turn rad/s (body frame)
     ik_mode: bool = False
     ik_writhes: dict[Tangle, float] = field(default_factory=dict)
+    #: Commanded coordinates per chain pair (attacker chain, defender chain), last tick's target: its
+    #: center and density are stepped on from there (they start at the measured ones when the
+    #: tracking starts); its writhe is not reused (see ``_tasks``). Cleared by a new move and by IK mode.
+    commanded: dict[tuple[str, str], TopologyCoordinates] = field(default_factory=dict)
     failures: int = 0
 
 
@@ -193,6 +197,7 @@ class Duel:
         (the FSM builder untangles a limb by lowering its held writhe toward 0 tick by tick)."""
         w = self.wrestlers[self.attacker]
         w.ik_mode = bool(on) and self.move is not None
+        w.commanded.clear()
         chosen = writhes or {}
         T = self._pair.T
         w.ik_writhes = {t: float(chosen[t]) if t in chosen else float(tangle_block(self.skeleton, T, t).sum())
@@ -266,8 +271,23 @@ class Duel:
             if w.ik_mode:
                 tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
             else:
+                # Center and density step from the previous *commanded* values: stepped from the measured
+                # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
+                # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
+                # from the measured one, as in the paper: a commanded writhe running ahead would pull
+                # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
+                # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
+                # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
+                # before), so an attack begun from anywhere winds up as it always did.
                 for tangle, measured in self.tangle_coordinates():
-                    tasks.append(WritheTask(tangle, approach(measured, tangle.coordinates, self.dt)))
+                    key = (tangle.attacker_chain, tangle.defender_chain)
+                    if WritheTask.shape_gate(tangle, measured.writhe) == 0.0:
+                        w.commanded.pop(key, None)
+                    previous = w.commanded.get(key, measured)
+                    target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
+                                      tangle.coordinates, self.dt)
+                    w.commanded[key] = target
+                    tasks.append(WritheTask(tangle, target))
                 tasks.extend(GripTask(grip) for grip in self.move.grips)
         return tasks
 

@@ -11,6 +11,11 @@ A move file is JSON under ``shared/moves/`` (format documented in ``shared/moves
 ``distance`` metres back), ``front`` (facing it), ``left`` / ``right`` (at its side, facing it) — the
 table is ``control/placement.py``. Every range and name rule is ``control/move_format.py``'s.
 ``"counter": true`` marks a move the defender launches mid-attack (an FSM counter, docs/fsm.md).
+
+
+A move may instead carry a ``designed_posture`` (both wrestlers' keyframe, paper §4.3;
+``topowrestle.control.postures``): its tangles then name only their chains and their goals are
+measured on that posture.
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from topowrestle.control.move_format import (
     WRITHE,
 )
 from topowrestle.control.placement import Placement
+from topowrestle.control.postures import DesignedPosture, PostureError, parse_designed_posture, posture_goals
 from topowrestle.control.tasks import Grip, Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
@@ -54,9 +60,19 @@ class Move:
     description: str = ""
     counter: bool = False  # launched by the defender mid-attack only (an FSM counter)
     grips: tuple[Grip, ...] = ()  # contacts tracked beside the tangles (``GripTask``)
+    #: The keyframe the tangles' goals were measured on (None: the goals were typed).
+    designed_posture: DesignedPosture | None = None
 
     def to_dict(self) -> dict:
-        """The move file's fields (``counter`` only when true)."""
+        """The move file's fields (``counter`` only when true; with a designed posture the tangles name
+        only their chains: the goals follow from the posture)."""
+        data = self._typed_dict()
+        if self.designed_posture is not None:
+            data["designed_posture"] = self.designed_posture.to_dict()
+            data["tangles"] = [{"attacker": t.attacker_chain, "defender": t.defender_chain} for t in self.tangles]
+        return data
+
+    def _typed_dict(self) -> dict:
         data = {
             "format": MOVE_FORMAT,
             "name": self.name,
@@ -102,28 +118,37 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     raw_tangles = data.get("tangles")
     if not isinstance(raw_tangles, list) or not TANGLES[0] <= len(raw_tangles) <= TANGLES[1]:
         raise MoveError(f"tangles must be a list of {TANGLES[0]} to {TANGLES[1]} tangles")
-    tangles, seen = [], set()
+    designed = None
+    if "designed_posture" in data:
+        try:
+            designed = parse_designed_posture(data["designed_posture"], skeleton)
+        except PostureError as exc:
+            raise MoveError(str(exc)) from exc
+    checked: list[tuple[dict, tuple[str, str]]] = []
     for k, raw in enumerate(raw_tangles):
         where = f"tangles[{k}]"
         if not isinstance(raw, dict):
             raise MoveError(f"{where} must be an object")
         pair = (raw.get("attacker"), raw.get("defender"))
         for role, chain in zip(("attacker", "defender"), pair, strict=True):
-            if chain not in skeleton.chains:
+            if not isinstance(chain, str) or chain not in skeleton.chains:
                 raise MoveError(f"{where}.{role} must be one of {sorted(skeleton.chains)}, got {chain!r}")
         chains = (str(pair[0]), str(pair[1]))  # (chain names: strings)
-        if chains in seen:
+        if chains in (c for _, c in checked):
             raise MoveError(f"{where} repeats the chain pair {chains}")
-        seen.add(chains)
-        center = raw.get("center")
-        if not isinstance(center, list | tuple) or len(center) != 2:
-            raise MoveError(f"{where}.center must be two numbers")
-        tangles.append(Tangle(
-            chains[0], chains[1],
-            _number(raw.get("writhe"), f"{where}.writhe", *WRITHE),
-            (_number(center[0], f"{where}.center[0]", *CENTER), _number(center[1], f"{where}.center[1]", *CENTER)),
-            _number(raw.get("density"), f"{where}.density", *DENSITY),
-        ))
+        if designed is not None and set(raw) & GOAL_KEYS:
+            raise MoveError(f"{where}: with a designed_posture the goals come from the posture; give only "
+                            f"attacker and defender, not {sorted(set(raw) & GOAL_KEYS)}")
+        checked.append((raw, chains))
+    if designed is None:
+        tangles = [_typed_tangle(raw, chains, f"tangles[{k}]") for k, (raw, chains) in enumerate(checked)]
+    else:
+        pairs = [chains for _, chains in checked]
+        try:
+            goals = posture_goals(skeleton, designed, pairs)
+        except PostureError as exc:
+            raise MoveError(str(exc)) from exc
+        tangles = [Tangle(a, d, g.writhe, g.center, g.density) for (a, d), g in zip(pairs, goals, strict=True)]
     description = data.get("description", "")
     if not isinstance(description, str):
         raise MoveError("description must be a string")
@@ -131,7 +156,7 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     if not isinstance(counter, bool):
         raise MoveError(f"counter must be true or false, got {counter!r}")
     return Move(name, display.strip(), placement, tuple(tangles), description, counter,
-                _parse_grips(data, skeleton))
+                _parse_grips(data, skeleton), designed)
 
 
 MAX_GRIPS = 4
@@ -182,14 +207,34 @@ def _parse_grips(data: dict, skeleton: Skeleton) -> tuple[Grip, ...]:
     return tuple(grips)
 
 
-def load_move(path: Path, skeleton: Skeleton) -> Move:
-    """Load and validate one move file; the file's stem must equal the move's name."""
+#: A tangle's typed goal fields (absent when a designed posture gives the goals).
+GOAL_KEYS = {"writhe", "center", "density"}
+
+
+def _typed_tangle(raw: dict, chains: tuple[str, str], where: str) -> Tangle:
+    center = raw.get("center")
+    if not isinstance(center, list | tuple) or len(center) != 2:
+        raise MoveError(f"{where}.center must be two numbers")
+    return Tangle(
+        chains[0], chains[1],
+        _number(raw.get("writhe"), f"{where}.writhe", *WRITHE),
+        (_number(center[0], f"{where}.center[0]", *CENTER), _number(center[1], f"{where}.center[1]", *CENTER)),
+        _number(raw.get("density"), f"{where}.density", *DENSITY),
+    )
+
+
+def load_move(path: Path, skeleton: Skeleton, match_name: bool = True) -> Move:
+    """Load and validate one move file; the file's stem must equal the move's name (a library's rule;
+    ``match_name=False`` for a variant tried from anywhere, ``topowrestle sim --move PATH``)."""
     try:
         data = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError, RecursionError) as exc:
         raise MoveError(f"cannot read move {path}: {exc}") from exc
-    move = parse_move(data, skeleton)
-    if move.name != Path(path).stem:
+    try:
+        move = parse_move(data, skeleton)
+    except MoveError as exc:
+        raise MoveError(f"{path}: {exc}") from exc
+    if match_name and move.name != Path(path).stem:
         raise MoveError(f"{path}: the file name must be {move.name}.json")
     return move
 

@@ -17,7 +17,7 @@ import numpy as np
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
 from topowrestle.control.limits import Compliance
-from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix
+from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, topology_coordinates_and_gradient
 
 
 @dataclass(frozen=True)
@@ -59,29 +59,73 @@ def tangle_block(skeleton: Skeleton, T: np.ndarray, tangle: Tangle) -> np.ndarra
 
 @dataclass
 class WritheTask(Task):
-    """Track the desired writhe matrix T_d of one chain pair (eq. 3–4, 10–13).
+    """Track the desired writhe matrix T_d of one chain pair (eq. 3–4, 10–13), and its center and density.
 
     ``target`` holds this tick's commanded coordinates (the move controller moves them toward the
     goal at a bounded rate). The slack cost δᵀ W_δ δ uses W_δ = ``element_weight``·I +
-    ``writhe_weight``·11ᵀ: the first spreads the twist like T_d (center and density), the second
-    weighs the total writhe Σδ on its own. With the diagonal term alone the tracking stalls wherever
-    the element-wise pull presses a limb into the other body; the total writhe keeps pulling along
-    the directions that wrap around it (found in the rear-choke scenario).
+    ``writhe_weight``·11ᵀ: the first spreads the twist like T_d, the second weighs the total writhe
+    Σδ on its own. With the diagonal term alone the tracking stalls wherever the element-wise pull
+    presses a limb into the other body; the total writhe keeps pulling along the directions that wrap
+    around it (found in the rear-choke scenario).
+
+    The element rows alone leave center and density loose: the bodies cannot make T_d element for
+    element, and the least-squares fit of a shape they cannot make has other moments than the shape
+    (on 4 × 2 blocks T_d itself measures back coarsely). So three **coordinate rows** make the
+    moments the goal: M·∂c1/∂q x ≈ M·(c1* − c1), likewise c2, and M·a·∂d/∂q x ≈ M·a·(d* − d), with
+    the analytic ∂(c, d)/∂T (``topology_coordinates_and_gradient``) through G, M = Σ|T| (writhe units,
+    like the element rows) and a the anisotropy (the density is undefined on an isotropic spread).
+    The writhe comes first: these rows act only along the writhe's level set (their component along
+    ∂w/∂q is removed) and only while the writhe is near the tangle's goal (full weight within
+    max(``writhe_first``·|w_goal|, 0.005), none beyond twice that: the writhe settles above 96 % of its goal even
+    when the shape fights it; at 4 % the writhe settled near 92 %, and a match's attack could stall
+    short of its lock at 90 %), so a shape goal out of reach costs the shape, never the hold.
     """
 
     tangle: Tangle
     target: TopologyCoordinates
     element_weight: float = 5.0
     writhe_weight: float = 200.0
+    coordinate_weight: float = 300.0
+    max_center_error: float = 0.1
+    max_density_error: float = 0.2
+    writhe_first: float = 0.01  # of the goal writhe: the match locks a hold at 90 % of it
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
         T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
         G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
-        b = T_d.ravel() - ctx.T.reshape(-1)[index]
-        A = np.vstack([G, G.sum(axis=0)])
-        weight = np.append(np.full(len(b), self.element_weight), self.writhe_weight)
-        return TaskRows(A, np.append(b, b.sum()), weight)
+        T_block = ctx.T.reshape(-1)[index]
+        b = T_d.ravel() - T_block
+        g = G.sum(axis=0)  # ∂w/∂q
+        gate = self.shape_gate(self.tangle, float(T_block.sum()))
+        if gate == 0.0:  # still winding the writhe up (most of an attack's approach): no shape rows
+            return TaskRows(np.vstack([G, g]), np.append(b, b.sum()),
+                            np.append(np.full(len(b), self.element_weight), self.writhe_weight))
+        measured, dC, anisotropy = topology_coordinates_and_gradient(T_block.reshape(n1, n2))
+        mass = float(np.abs(T_block).sum()) * gate
+        scale = np.array([mass, mass, mass * anisotropy])
+        error = np.array([self.target.center[0] - measured.center[0], self.target.center[1] - measured.center[1],
+                          self.target.density - measured.density])
+        np.clip(error, -self._limits, self._limits, out=error)
+        C = dC.reshape(3, -1) @ G
+        C *= scale[:, None]
+        gg = float(g @ g)
+        if gg > 1e-18:  # along the writhe's level set only
+            C -= np.outer(C @ (g / gg), g)
+        weight = np.concatenate([np.full(len(b), self.element_weight), [self.writhe_weight],
+                                 np.full(3, self.coordinate_weight)])
+        return TaskRows(np.vstack([G, g, C]), np.concatenate([b, [b.sum()], scale * error]), weight)
+
+    @classmethod
+    def shape_gate(cls, tangle: Tangle, writhe: float) -> float:
+        """How much the shape (center, density) is steered, 0..1, with the tangle's writhe at ``writhe``:
+        1 within ``writhe_first``·|w_goal| of the goal writhe, 0 beyond twice that."""
+        near = max(cls.writhe_first * abs(tangle.writhe), 0.005)
+        return min(1.0, max(0.0, 2.0 - abs(tangle.writhe - writhe) / near))
+
+    @property
+    def _limits(self) -> np.ndarray:
+        return np.array([self.max_center_error, self.max_center_error, self.max_density_error])
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,8 @@ from numpy.typing import ArrayLike
 
 from topowrestle import kernels
 
-__all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates"]
+__all__ = ["TopologyCoordinates", "base_writhe_matrix", "desired_writhe_matrix", "topology_coordinates",
+           "topology_coordinates_and_gradient"]
 
 #: Total |T| at or below which a matrix counts as untangled (M ≈ 0 in docs/topology.md §4): center and density 0.
 MASS_EPS = 1e-12
@@ -254,3 +255,59 @@ def _desired(n1: int, n2: int, w: float, c1: float, c2: float, d: float) -> np.n
         return np.zeros((n1, n2))
     grid *= w / total
     return grid
+
+
+def topology_coordinates_and_gradient(T: ArrayLike) -> tuple[TopologyCoordinates, np.ndarray, float]:
+    """:func:`topology_coordinates` of T (n1, n2) with the derivative of (c1, c2, d) w.r.t. every T_ij.
+
+    Returns ``(coordinates, gradient, anisotropy)``: ``gradient`` (3, n1, n2) holds ∂c1/∂T, ∂c2/∂T and
+    ∂d/∂T (the writhe's is 1 everywhere); ``anisotropy`` ∈ [0, 1] is √((μuu − μvv)² + 4μuv²) / (μuu + μvv),
+    1 for a line of cells, 0 where the spread is isotropic and the density undefined (there its
+    derivative is large and meaningless, so callers weigh density rows by it).
+
+    With m = |T|, s = sign T and M = Σm (spec §2), differentiating the moments (the terms through the
+    means vanish because Σ m (u − ū) = Σ m (v − v̄) = 0):
+    ``∂c1/∂m_ij = (v_i − v̄)/M``, ``∂c2/∂m_ij = (u_j − ū)/M``,
+    ``∂μab/∂m_ij = ((a − ā)(b − b̄) − μab)/M`` for a, b ∈ {u, v},
+    ``∂θ = ½ (X ∂Y − Y ∂X)/(X² + Y²)`` with X = μuu − μvv, Y = 2μuv, ``∂d = sign(θ) ∂θ`` (the fold),
+    and ∂/∂T_ij = s_ij ∂/∂m_ij. Where M ≈ 0 the gradient is 0 (center and density are defined as 0);
+    where the spread is isotropic the density's row is 0.
+    """
+    return _coordinates_and_gradient(_as_writhe_matrix(T))
+
+
+def _coordinates_and_gradient(arr: np.ndarray) -> tuple[TopologyCoordinates, np.ndarray, float]:
+    """:func:`topology_coordinates_and_gradient` without argument checks (the control task's per-tick
+    call): the moments are computed once, for the coordinates and their derivative alike."""
+    n1, n2 = arr.shape
+    writhe = float(arr.sum())
+    gradient = np.zeros((3, n1, n2))
+    m = np.abs(arr)
+    mass = float(m.sum())
+    if mass <= MASS_EPS:
+        return TopologyCoordinates(writhe, (0.0, 0.0), 0.0), gradient, 0.0
+    v, u = _cell_centres(n1), _cell_centres(n2)
+    rows, cols = m.sum(axis=1), m.sum(axis=0)
+    v_bar, u_bar = float(rows @ v) / mass, float(cols @ u) / mass
+    dv, du = v - v_bar, u - u_bar  # v_i − v̄ (rows), u_j − ū (columns)
+    du2, dv2 = du * du, dv * dv
+    mu_uu, mu_vv = float(cols @ du2) / mass, float(rows @ dv2) / mass
+    mu_uv = float(dv @ m @ du) / mass
+    sign = np.sign(arr) / mass
+    gradient[0] = dv[:, None] * sign
+    gradient[1] = du[None, :] * sign
+    X, Y = mu_uu - mu_vv, 2.0 * mu_uv
+    r2, spread = X * X + Y * Y, mu_uu + mu_vv
+    center = (v_bar - 0.5, u_bar - 0.5)
+    if spread <= SPREAD_EPS or math.sqrt(r2) <= ISOTROPY_EPS * spread:
+        return TopologyCoordinates(writhe, center, 0.0), gradient, 0.0
+    theta = 0.5 * math.atan2(Y, X)
+    fold = 1.0 if theta >= 0.0 else -1.0
+    # ∂θ/∂m_ij · M = ½ (X (2 (dv_i du_j − μuv)) − Y (du_j² − dv_i² − X)) / r², the constant terms
+    # (−2Xμuv + YX) included
+    dtheta = np.multiply.outer(dv, du)
+    dtheta *= X
+    dtheta -= 0.5 * Y * (du2[None, :] - dv2[:, None])
+    dtheta += 0.5 * Y * X - X * mu_uv
+    gradient[2] = dtheta * sign * (fold / r2)
+    return TopologyCoordinates(writhe, center, abs(theta) - math.pi / 4), gradient, min(1.0, math.sqrt(r2) / spread)
