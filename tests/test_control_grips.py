@@ -14,6 +14,8 @@ from topowrestle.control.simulate import run_scenario, tangle_label
 from topowrestle.control.tasks import tangle_block
 from topowrestle.topology import writhe_matrix
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 HZ = 60
 DATA = Path(__file__).parent / "data" / "moves"
 GRIP_MOVES = ["rear_bear_hug_locked", "hammerlock_wrist"]

@@ -9,6 +9,8 @@ from topowrestle.control.geometry import segment_distance_rows, self_clearance_p
 from topowrestle.control.moves import load_moves
 from topowrestle.control.simulate import kneel_script, run_scenario, self_clearance, start_configurations
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 HZ = 60
 
 

@@ -19,6 +19,8 @@ from topowrestle.control.simulate import run_scenario, start_configurations, tan
 from topowrestle.control.tasks import WritheTask, tangle_block
 from topowrestle.topology import topology_coordinates, topology_coordinates_and_gradient, writhe_matrix
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 
 @pytest.fixture(scope="module")
 def skeleton():

@@ -12,6 +12,8 @@ from topowrestle.control.limits import Compliance
 from topowrestle.control.moves import load_move
 from topowrestle.control.simulate import kneel_script, load_script, run_scenario, tangle_label
 
+pytestmark = [pytest.mark.unit, pytest.mark.slow]
+
 HZ = 60
 DATA = Path(__file__).parent / "data" / "moves"
 
