@@ -173,19 +173,24 @@ def test_discard_forgets_one_seat_and_keeps_coalescing_the_other():
 
 
 # ---------------------------------------------------------------- metrics
-def test_metrics_render_in_the_prometheus_text_format():
-    m = Metrics()
+def test_metrics_render_in_the_prometheus_text_format_labelled_by_process():
+    from prometheus_client.parser import text_string_to_metric_families
+
+    m = Metrics(process="game-1")
     m.invalid_messages.inc("bad_field")
     m.invalid_messages.inc("bad_field")
     m.tick_seconds.observe(0.003)
     m.tick_seconds.observe(0.5)
     m.gauge("topowrestle_things", "Things.", lambda: {("a",): 2.0}, ("kind",))
     text = m.render()
-    assert '# TYPE topowrestle_invalid_messages_total counter' in text
-    assert 'topowrestle_invalid_messages_total{code="bad_field"} 2' in text
-    assert 'topowrestle_tick_duration_seconds_bucket{le="0.003"} 1' in text
-    assert 'topowrestle_tick_duration_seconds_bucket{le="+Inf"} 2' in text
-    assert "topowrestle_tick_duration_seconds_count 2" in text
-    assert 'topowrestle_things{kind="a"} 2' in text
-    for line in text.splitlines():
-        assert line.startswith("#") or line.rsplit(" ", 1)[1].replace(".", "").replace("e-", "").isdigit()
+    assert "# TYPE topowrestle_invalid_messages_total counter" in text
+    samples = {(s.name, tuple(sorted(s.labels.items()))): s.value
+               for family in text_string_to_metric_families(text) for s in family.samples}
+    assert samples[("topowrestle_invalid_messages_total", (("code", "bad_field"), ("process", "game-1")))] == 2
+    assert m.invalid_messages.get("bad_field") == 2 and m.invalid_messages.get("other") == 0
+    assert samples[("topowrestle_tick_duration_seconds_bucket", (("le", "0.003"), ("process", "game-1")))] == 1
+    assert samples[("topowrestle_tick_duration_seconds_bucket", (("le", "+Inf"), ("process", "game-1")))] == 2
+    assert samples[("topowrestle_tick_duration_seconds_count", (("process", "game-1"),))] == 2
+    assert samples[("topowrestle_things", (("kind", "a"), ("process", "game-1")))] == 2
+    assert samples[("topowrestle_ticks_total", (("process", "game-1"),))] == 0  # exposed before the first tick
+    assert all(labels and dict(labels)["process"] == "game-1" for _, labels in samples)

@@ -1,111 +1,128 @@
-"""Counters, gauges and histograms rendered in the Prometheus text format (version 0.0.4).
+"""The server's counters, gauges and histograms, exposed through ``prometheus_client``.
 
-Small on purpose (no client library): one ``Metrics`` object per server, updated from the event-loop
-thread only (ticks report back to the loop before they are counted), so no locking is needed.
-``render()`` is what ``GET /metrics`` returns.
+One ``Metrics`` object per server process, each with its own ``CollectorRegistry`` (no global state:
+tests create as many servers as they like). Every series carries a ``process`` label naming the
+process (``Metrics(process=...)``; default ``HOST-PID``), so a Prometheus scraping a whole cluster
+keeps the processes apart. The classes below keep the project's small API (``inc(*label_values)``,
+``get``, ``observe``, gauges read at scrape time) over the library's metric types; ``render()`` is
+what ``GET /metrics`` returns (the Prometheus text format, ``CONTENT_TYPE``).
 """
 
 from __future__ import annotations
 
-import math
+import os
+import socket
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Any
+
+import prometheus_client
+from prometheus_client import CollectorRegistry, generate_latest
+from prometheus_client.core import GaugeMetricFamily, Metric
+from prometheus_client.registry import Collector
 
 LabelValues = tuple[str, ...]
+
+#: The ``Content-Type`` of ``render()``'s text.
+CONTENT_TYPE = prometheus_client.CONTENT_TYPE_LATEST
 
 #: Tick duration buckets in seconds: dense around the 16.7 ms budget of a 60 Hz tick.
 TICK_BUCKETS = (0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.008, 0.010, 0.0125, 0.015, 0.0167, 0.020, 0.025,
                 0.033, 0.050, 0.100, 0.250, 1.0)
 
-
-def _escape(value: str) -> str:
-    return value.replace("\\", "\\\\").replace("\n", "\\n").replace('"', '\\"')
-
-
-def _labels(names: tuple[str, ...], values: LabelValues, extra: str = "") -> str:
-    parts = [f'{n}="{_escape(v)}"' for n, v in zip(names, values, strict=True)]
-    if extra:
-        parts.append(extra)
-    return "{" + ",".join(parts) + "}" if parts else ""
+# The `_created` timestamp series double every counter's output for no use here.
+prometheus_client.disable_created_metrics()
 
 
-def _number(value: float) -> str:
-    if math.isinf(value):
-        return "+Inf" if value > 0 else "-Inf"
-    return repr(float(value)) if not float(value).is_integer() else str(int(value))
+def default_process_name() -> str:
+    """``HOST-PID``: unique among the processes of one cluster."""
+    return f"{socket.gethostname()}-{os.getpid()}"
 
 
 @dataclass
 class Counter:
+    """A counter with optional labels (besides ``process``)."""
+
     name: str
     doc: str
     labels: tuple[str, ...] = ()
-    values: dict[LabelValues, float] = field(default_factory=dict)
-    kind = "counter"
+    _metric: Any = field(default=None, init=False, repr=False)
+    _process: str = field(default="", init=False, repr=False)
+    _children: dict[LabelValues, Any] = field(default_factory=dict, init=False, repr=False)
+
+    def bind(self, registry: CollectorRegistry, process: str) -> None:
+        self._process = process
+        self._metric = prometheus_client.Counter(self.name, self.doc, ("process", *self.labels), registry=registry)
+        if not self.labels:
+            self._child(())  # an unlabelled counter is exposed (at 0) before its first increment
+
+    def _child(self, label_values: LabelValues) -> Any:
+        child = self._children.get(label_values)
+        if child is None:
+            child = self._children[label_values] = self._metric.labels(self._process, *label_values)
+        return child
 
     def inc(self, *label_values: str, amount: float = 1.0) -> None:
-        self.values[label_values] = self.values.get(label_values, 0.0) + amount
+        self._child(label_values).inc(amount)
 
     def get(self, *label_values: str) -> float:
-        return self.values.get(label_values, 0.0)
-
-    def samples(self) -> Iterable[str]:
-        values = self.values if self.values or self.labels else {(): 0.0}  # an unlabelled counter starts at 0
-        for lv, value in sorted(values.items()):
-            yield f"{self.name}{_labels(self.labels, lv)} {_number(value)}"
+        child = self._children.get(label_values)
+        return 0.0 if child is None else float(child._value.get())
 
 
 @dataclass
 class Gauge:
-    """A gauge read at render time from ``read`` (label values → value), so it is never stale."""
+    """A gauge read at scrape time from ``read`` (label values → value), so it is never stale."""
 
     name: str
     doc: str
     read: Callable[[], dict[LabelValues, float]]
     labels: tuple[str, ...] = ()
-    kind = "gauge"
+    _process: str = field(default="", init=False, repr=False)
 
-    def samples(self) -> Iterable[str]:
-        for lv, value in sorted(self.read().items()):
-            yield f"{self.name}{_labels(self.labels, lv)} {_number(value)}"
+    def bind(self, registry: CollectorRegistry, process: str) -> None:
+        self._process = process
+        registry.register(_GaugeCollector(self))
+
+    def samples(self) -> dict[LabelValues, float]:
+        return self.read()
+
+
+class _GaugeCollector(Collector):
+    def __init__(self, gauge: Gauge) -> None:
+        self.gauge = gauge
+
+    def collect(self) -> Iterable[Metric]:
+        family = GaugeMetricFamily(self.gauge.name, self.gauge.doc, labels=("process", *self.gauge.labels))
+        for label_values, value in sorted(self.gauge.read().items()):
+            family.add_metric((self.gauge._process, *label_values), value)
+        yield family
 
 
 @dataclass
 class Histogram:
+    """A histogram over fixed ``buckets`` (upper bounds, seconds)."""
+
     name: str
     doc: str
     buckets: tuple[float, ...]
-    counts: list[int] = field(default_factory=list)
-    total: float = 0.0
-    observations: int = 0
-    kind = "histogram"
+    _child: Any = field(default=None, init=False, repr=False)
 
-    def __post_init__(self) -> None:
-        self.counts = [0] * len(self.buckets)
+    def bind(self, registry: CollectorRegistry, process: str) -> None:
+        metric = prometheus_client.Histogram(self.name, self.doc, ("process",), buckets=self.buckets,
+                                             registry=registry)
+        self._child = metric.labels(process)
 
     def observe(self, value: float) -> None:
-        self.total += value
-        self.observations += 1
-        for k, bound in enumerate(self.buckets):
-            if value <= bound:
-                self.counts[k] += 1
-                break
-
-    def samples(self) -> Iterable[str]:
-        cumulative = 0
-        for bound, count in zip(self.buckets, self.counts, strict=True):
-            cumulative += count
-            yield f'{self.name}_bucket{{le="{_number(bound)}"}} {cumulative}'
-        yield f'{self.name}_bucket{{le="+Inf"}} {self.observations}'
-        yield f"{self.name}_sum {_number(self.total)}"
-        yield f"{self.name}_count {self.observations}"
+        self._child.observe(value)
 
 
 class Metrics:
     """The server's metrics. Names follow Prometheus conventions (``_total``, ``_seconds``)."""
 
-    def __init__(self) -> None:
-        self._all: list[Counter | Gauge | Histogram] = []
+    def __init__(self, process: str | None = None) -> None:
+        self.process = process or default_process_name()
+        self.registry = CollectorRegistry(auto_describe=True)
         self.tick_seconds = self._add(Histogram(
             "topowrestle_tick_duration_seconds", "Wall time of one match tick (intents, both QPs, FSM, rules).",
             TICK_BUCKETS))
@@ -133,18 +150,14 @@ class Metrics:
         self.matches_created = self._add(Counter("topowrestle_matches_created_total", "Matches created."))
 
     def _add(self, metric):
-        self._all.append(metric)
+        metric.bind(self.registry, self.process)
         return metric
 
     def gauge(self, name: str, doc: str, read: Callable[[], dict[LabelValues, float]],
               labels: tuple[str, ...] = ()) -> Gauge:
-        """Register a gauge computed at render time (e.g. matches by phase)."""
+        """Register a gauge computed at scrape time (e.g. matches by phase)."""
         return self._add(Gauge(name, doc, read, labels))
 
     def render(self) -> str:
-        lines = []
-        for metric in self._all:
-            lines.append(f"# HELP {metric.name} {metric.doc}")
-            lines.append(f"# TYPE {metric.name} {metric.kind}")
-            lines.extend(metric.samples())
-        return "\n".join(lines) + "\n"
+        """Every metric in the Prometheus text format (``CONTENT_TYPE``)."""
+        return generate_latest(self.registry).decode()

@@ -30,6 +30,7 @@ from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BotKind
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
+from topowrestle.match.metrics import CONTENT_TYPE as METRICS_CONTENT_TYPE
 from topowrestle.match.settings import Settings
 from topowrestle.net.editor_routes import add_editor_routes
 from topowrestle.net.protocol import MATCH_ID_PATTERN
@@ -92,7 +93,7 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
 
     @app.get("/metrics", response_class=PlainTextResponse)
     def metrics() -> PlainTextResponse:
-        return PlainTextResponse(game.metrics.render(), media_type="text/plain; version=0.0.4; charset=utf-8")
+        return PlainTextResponse(game.metrics.render(), media_type=METRICS_CONTENT_TYPE)
 
     @app.get("/api/skeleton")
     def skeleton() -> JSONResponse:

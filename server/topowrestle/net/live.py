@@ -17,6 +17,7 @@ import tempfile
 import time
 import urllib.error
 import urllib.request
+from collections.abc import Sequence
 
 
 def free_port() -> int:
@@ -30,8 +31,10 @@ class LiveServer:
     """``topowrestle serve`` in a subprocess. ``cpus``: pin it to these CPU ids (Linux)."""
 
     def __init__(self, overrides: dict[str, object] | None = None, cpus: set[int] | None = None,
-                 start_timeout: float = 60.0) -> None:
+                 start_timeout: float = 60.0, args: Sequence[str] = (), port: int = 0) -> None:
         self.overrides = {k: str(v) for k, v in (overrides or {}).items()}
+        self.args = tuple(args)  # more `serve` arguments (e.g. --redis URL --public-url URL)
+        self.fixed_port = port
         self.cpus = cpus
         self.start_timeout = start_timeout
         self.port = 0
@@ -47,9 +50,9 @@ class LiveServer:
         return f"ws://127.0.0.1:{self.port}/ws"
 
     def __enter__(self) -> LiveServer:
-        self.port = free_port()
+        self.port = self.fixed_port or free_port()
         args = [sys.executable, "-m", "topowrestle", "serve", "--host", "127.0.0.1", "--port", str(self.port),
-                "--log-level", "warning"]
+                "--log-level", "warning", *self.args]
         for name, value in self.overrides.items():
             args += ["--set", f"{name}={value}"]
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
@@ -111,12 +114,15 @@ class LiveServer:
         return self.get(f"/api/matches/{match_id}")
 
     def metrics(self) -> dict[str, float]:
-        """``/metrics`` as {"name{labels}": value} (histogram buckets included)."""
+        """``/metrics`` as {"name{labels}": value} (histogram buckets included; the ``process`` label,
+        the same on every series, left out)."""
+        from prometheus_client.parser import text_string_to_metric_families
+
         with urllib.request.urlopen(self.base_url + "/metrics", timeout=10) as response:
             text = response.read().decode()
         out = {}
-        for line in text.splitlines():
-            if line and not line.startswith("#"):
-                name, value = line.rsplit(" ", 1)
-                out[name] = float(value.replace("+Inf", "inf"))
+        for family in text_string_to_metric_families(text):
+            for sample in family.samples:
+                labels = ",".join(f'{k}="{v}"' for k, v in sample.labels.items() if k != "process")
+                out[sample.name + (f"{{{labels}}}" if labels else "")] = sample.value
         return out
