@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 #: Modules adding subcommands: each defines ``register(subparsers)``; a missing module is skipped.
-PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli")
+PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli", "topowrestle.cluster.cli")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:
@@ -34,8 +34,21 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     except SettingsError as exc:
         print(f"topowrestle serve: {exc}", file=sys.stderr)
         return 2
+    cluster = None
+    if args.redis is not None:
+        from topowrestle.cluster.options import ClusterOptions
+
+        if args.port == 0 and args.public_url is None:
+            print("topowrestle serve: --redis with --port 0 needs --public-url", file=sys.stderr)
+            return 2
+        public = args.public_url or f"ws://{'127.0.0.1' if args.host in ('0.0.0.0', '::') else args.host}:{args.port}"
+        cluster = ClusterOptions(args.redis, public)
+    elif args.public_url is not None:
+        print("topowrestle serve: --public-url needs --redis (it is the address other processes hand out)",
+              file=sys.stderr)
+        return 2
     try:
-        serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level)
+        serve(host=args.host, port=args.port, settings=settings, log_level=args.log_level, cluster=cluster)
     except ListenError as exc:
         print(f"topowrestle serve: {exc}", file=sys.stderr)
         return 1
@@ -144,6 +157,11 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--list-settings", action="store_true", help="print every setting with its default and exit")
     serve.add_argument("--log-level", default="info", choices=("critical", "error", "warning", "info", "debug"),
                        help="uvicorn log level (default: %(default)s)")
+    serve.add_argument("--redis", metavar="URL", help="cluster mode: join the match directory at this Redis URL "
+                                                      "(redis://HOST:PORT/DB); default: one process, no Redis")
+    serve.add_argument("--public-url", dest="public_url", metavar="URL",
+                       help="cluster mode: this process's websocket address as clients reach it (ws://HOST:PORT, "
+                            "wss://… behind TLS; default: ws://HOST:PORT of --host/--port)")
     serve.set_defaults(func=_cmd_serve)
 
     from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS

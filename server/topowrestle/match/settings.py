@@ -139,6 +139,16 @@ class Settings:
     rebuild_timeout_s: float = _setting(600.0, "an FSM rebuild running longer than this is stopped and fails",
                                         5.0, 86400.0)
 
+    # ---------------------------------------------------------------- cluster mode (serve --redis)
+    cluster_heartbeat_s: float = _setting(1.0, "how often a process rewrites its record and matches in the Redis "
+                                               "directory", 0.05, 60.0)
+    cluster_ttl_s: float = _setting(3.0, "a process record expires this long after its last heartbeat: a dead "
+                                         "process leaves the directory within it (> cluster_heartbeat_s)",
+                                    0.1, 300.0)
+    drain_timeout_s: float = _setting(900.0, "on SIGTERM a cluster process takes no new matches and waits this "
+                                             "long at most for its running matches to end, then exits",
+                                      0.0, 86400.0)
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -165,6 +175,8 @@ class Settings:
             raise SettingsError("snapshot_hz must not exceed tick_hz")
         if self.max_message_bytes > self.max_frame_bytes:
             raise SettingsError("max_message_bytes must not exceed max_frame_bytes")
+        if self.cluster_ttl_s <= self.cluster_heartbeat_s:
+            raise SettingsError("cluster_ttl_s must exceed cluster_heartbeat_s")
         if self.empty_match_ttl_s <= self.seat_hold_s:
             raise SettingsError("empty_match_ttl_s must exceed seat_hold_s (a held seat keeps its match)")
         if not self.escape_progress < self.engaged_progress <= self.lock_release_progress <= self.lock_progress:

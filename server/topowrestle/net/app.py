@@ -28,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from topowrestle import REPO_ROOT, __version__
 from topowrestle.bots.brains import BotKind
+from topowrestle.cluster.options import ClusterOptions
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
 from topowrestle.match.metrics import CONTENT_TYPE as METRICS_CONTENT_TYPE
@@ -69,21 +70,33 @@ def _ws_url(request: Request) -> str:
     return f"ws://{host}:{port}{WS_PATH}"
 
 
-def create_app(settings: Settings | None = None, server: GameServer | None = None) -> FastAPI:
-    """Build the app around a ``GameServer`` (a new one from ``settings`` unless given)."""
+def create_app(settings: Settings | None = None, server: GameServer | None = None,
+               cluster: ClusterOptions | None = None) -> FastAPI:
+    """Build the app around a ``GameServer`` (a new one from ``settings`` unless given); with ``cluster``,
+    the process joins that cluster (``topowrestle.cluster``) and the lobby routes answer for all of it."""
     game = server or GameServer(settings)
+    node = None
+    if cluster is not None:
+        from topowrestle.cluster.node import ClusterNode
+
+        node = ClusterNode(game, cluster)
 
     @contextlib.asynccontextmanager
     async def lifespan(_app: FastAPI):
         await game.start()
+        if node is not None:
+            await node.start()
         try:
             yield
         finally:
+            if node is not None:
+                await node.stop()
             await game.stop()
 
     app = FastAPI(title="topowrestle", version=__version__, docs_url="/api/docs", openapi_url="/api/openapi.json",
                   lifespan=lifespan)
     app.state.game = game
+    app.state.cluster = node
     skeleton_spec = game.logic.skeleton.spec
 
     @app.get("/healthz")
@@ -104,9 +117,8 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
         # game.logic is read per request: after an FSM rebuild it is the new catalogue.
         return JSONResponse({"moves": game.logic.catalogue, "fsm": game.logic.offers is not None})
 
-    @app.post("/api/matches", status_code=201)
-    async def create_match(request: Request, body: CreateMatch | None = None) -> dict:
-        body = body or CreateMatch()
+    async def create_here(request: Request, body: CreateMatch) -> dict:
+        """Create the match ``body`` asks for in this process (the cluster's placement target too)."""
         if body.bot_move is not None and (body.bot is None or body.bot_move not in game.logic.moves):
             message = ("bot_move needs a bot" if body.bot is None
                        else f"there is no move {body.bot_move!r} in this server's catalogue")
@@ -127,6 +139,15 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
                 "bot": None if body.bot is None else {"kind": body.bot, "seat": body.bot_seat,
                                                       "move": body.bot_move},
                 "status": await runner.status()}
+
+    if node is not None:  # cluster mode: these lobby routes answer for every process (they come first)
+        from topowrestle.cluster.routes import add_cluster_routes
+
+        add_cluster_routes(app, node, CreateMatch, create_here)
+
+    @app.post("/api/matches", status_code=201)
+    async def create_match(request: Request, body: CreateMatch | None = None) -> dict:
+        return await create_here(request, body or CreateMatch())
 
     @app.get("/api/matches")
     def list_matches() -> dict:
@@ -189,7 +210,7 @@ class ListenError(OSError):
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None = None,
-          log_level: str = "info") -> None:
+          log_level: str = "info", cluster: ClusterOptions | None = None) -> None:
     """Run the server with uvicorn until interrupted; prints the address to open."""
     import uvicorn
 
@@ -197,7 +218,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None =
     # Process-wide, set explicitly rather than inherited: how long the tick thread may keep the GIL while
     # the event loop waits for it (and the reverse). It bounds the socket latency a running tick adds.
     sys.setswitchinterval(settings.gil_switch_interval_s)
-    app = create_app(settings)
+    app = create_app(settings, cluster=cluster)
     try:
         sock = listening_socket(host, port, settings)
     except OSError as exc:
@@ -205,4 +226,12 @@ def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None =
     port = sock.getsockname()[1]  # the real one when port 0 asked for any free port
     print(f"topowrestle {__version__}: open http://{host}:{port}  (Ctrl+C to stop; tick {settings.tick_hz:g} Hz, "
           f"snapshots {settings.snapshot_hz:g} Hz)", flush=True)
-    uvicorn.Server(uvicorn_config(app, settings, host, port, log_level=log_level)).run(sockets=[sock])
+    config = uvicorn_config(app, settings, host, port, log_level=log_level)
+    if cluster is None:
+        uvicorn.Server(config).run(sockets=[sock])
+    else:  # SIGTERM drains (no new matches, running ones end) before the shutdown
+        from topowrestle.cluster.node import DrainingServer
+
+        print(f"  cluster: {cluster.redis_url}, this process {app.state.cluster.id} at {app.state.cluster.ws_url}",
+              flush=True)
+        DrainingServer(config, app.state.cluster).run(sockets=[sock])
