@@ -30,6 +30,12 @@ export function createMatch({ bot = null, botSeat = 1, botMove = null } = {}) {
   return request('/api/matches', { method: 'POST', body: JSON.stringify(body) });
 }
 
+/** One match's status (in a cluster: from any process, with the `ws` URL of the one running it);
+ *  ApiError `match_not_found` (with `detail.reason`: `unknown` | `process_gone`) when there is none. */
+export function matchStatus(matchId) {
+  return request(`/api/matches/${encodeURIComponent(matchId)}`);
+}
+
 /** Matches with a free seat. → [{id, phase, players, spectators, ...}] */
 export async function openMatches() {
   return (await request('/api/matches')).matches;

@@ -35,6 +35,15 @@ export function websocketUrl(path, loc = location) {
   return `${loc.protocol === 'https:' ? 'wss:' : 'ws:'}//${loc.host}${path}`;
 }
 
+/**
+ * The websocket URL of a match: the `ws` its lookup (GET /api/matches/{id}) names when that is an
+ * absolute ws:/wss: URL — in a cluster, the process running the match, which may not be this page's —
+ * else this page's own `path`.
+ */
+export function matchSocketUrl(lookupWs, path, loc = location) {
+  return typeof lookupWs === 'string' && /^wss?:\/\/[^/]/.test(lookupWs) ? lookupWs : websocketUrl(path, loc);
+}
+
 /** Seat tokens survive a reload of the tab (sessionStorage: one per tab, so two tabs are two players). */
 export const seatTokens = {
   key: (matchId) => `topowrestle.token.${matchId}`,

@@ -11,7 +11,8 @@ import { toggleHelp } from './help.js';
 import { Hud } from './hud.js';
 import { eventMessage, hudView } from './hud-model.js';
 import { Keyboard } from './keyboard.js';
-import { seatTokens, websocketUrl } from './links.js';
+import { matchStatus } from './api.js';
+import { matchSocketUrl, seatTokens } from './links.js';
 import { decodeSnapshot, messages } from './protocol.js';
 import { RateMeter } from './rates.js';
 import { ServerClock, SnapshotBuffer } from './snapshot-buffer.js';
@@ -60,14 +61,34 @@ export class MatchView {
     });
     const role = link.spectate ? 'spectator' : 'player';
     this.connection = new Connection({
-      url: websocketUrl(WS_PATH),
+      url: matchSocketUrl(null, WS_PATH),
       join: messages.join(link.matchId, { role, seat: link.seat, name }),
       token: link.spectate ? null : seatTokens.get(link.matchId),
       onMessage: (m) => this.receive(m),
       onStatus: (s) => this.status(s),
     });
-    this.connection.start();
+    this.disposed = false;
+    this.connect();
     this.stage.start((now) => this.frame(now));
+  }
+
+  /** Connects to the process that runs the match (in a cluster it may be another than this page's):
+   *  its lookup names it. A failed lookup falls back to this page's socket, which explains the
+   *  refusal as usual, except for a match whose process left the cluster: back to the lobby, saying so. */
+  async connect() {
+    let lookupWs = null;
+    try {
+      lookupWs = (await matchStatus(this.link.matchId)).ws;
+    } catch (error) {
+      if (error.detail?.reason === 'process_gone' && !this.disposed) {
+        this.dispose();
+        this.exit({ text: error.message, tone: 'error' });
+        return;
+      }
+    }
+    if (this.disposed) return;
+    this.connection.url = matchSocketUrl(lookupWs, WS_PATH);
+    this.connection.start();
   }
 
   get seat() {
@@ -284,6 +305,7 @@ export class MatchView {
   }
 
   dispose() {
+    this.disposed = true;
     this.connection.stop();
     this.drag?.dispose();
     this.keyboard?.dispose();

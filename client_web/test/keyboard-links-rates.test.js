@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { digitOf, walkFromKeys } from '../src/keyboard.js';
-import { parseLink, websocketUrl } from '../src/links.js';
+import { matchSocketUrl, parseLink, websocketUrl } from '../src/links.js';
 import { RateMeter } from '../src/rates.js';
 import { canSpectateAfter, closeText } from '../src/texts.js';
 
@@ -48,6 +48,17 @@ describe('websocketUrl', () => {
   it('follows the page: ws beside http, wss beside https', () => {
     expect(websocketUrl('/ws', { protocol: 'http:', host: '127.0.0.1:8000' })).toBe('ws://127.0.0.1:8000/ws');
     expect(websocketUrl('/ws', { protocol: 'https:', host: 'example.org' })).toBe('wss://example.org/ws');
+  });
+});
+
+describe('matchSocketUrl', () => {
+  const page = { protocol: 'http:', host: '127.0.0.1:8000' };
+  it("takes the absolute URL a cluster's lookup names (another process), else this page's socket", () => {
+    expect(matchSocketUrl('ws://10.0.0.7:8003/ws', '/ws', page)).toBe('ws://10.0.0.7:8003/ws');
+    expect(matchSocketUrl('wss://game-3.example.org/ws', '/ws', page)).toBe('wss://game-3.example.org/ws');
+    expect(matchSocketUrl('/ws', '/ws', page)).toBe('ws://127.0.0.1:8000/ws');
+    expect(matchSocketUrl(undefined, '/ws', page)).toBe('ws://127.0.0.1:8000/ws');
+    expect(matchSocketUrl('http://evil.example/ws', '/ws', page)).toBe('ws://127.0.0.1:8000/ws');
   });
 });
 
