@@ -227,7 +227,7 @@ def test_the_image_installs_the_lock_minus_exactly_the_dev_only_packages():
 # ---------------------------------------------------------------- compose file
 def test_compose_serves_on_8000_with_a_healthcheck_and_a_bots_profile():
     services = compose()["services"]
-    assert set(services) == {"server", "bot-attacker", "bot-escaper"}
+    assert set(services) == {"server", "bot-attacker", "bot-escaper", "redis", "lobby", "game"}
     server = services["server"]
     assert "profiles" not in server
     assert server["build"]["dockerfile"] == "docker/Dockerfile"
@@ -247,6 +247,26 @@ def test_compose_serves_on_8000_with_a_healthcheck_and_a_bots_profile():
         seats.add(args.seat)
     assert seats == {0, 1}
     assert {parse_cli(services[n]["command"]).kind for n in ("bot-attacker", "bot-escaper")} == {"attacker", "escaper"}
+
+
+def test_compose_has_a_cluster_profile_of_redis_a_lobby_and_scalable_game_servers():
+    services = compose()["services"]
+    cluster = {name for name, s in services.items() if s.get("profiles") == ["cluster"]}
+    assert cluster == {"redis", "lobby", "game"}
+    redis_args = services["redis"]["command"]
+    assert redis_args[0] == "redis-server" and redis_args[redis_args.index("--port") + 1] == "6390"
+    for name in ("lobby", "game"):
+        service = services[name]
+        args = parse_cli(service["command"])
+        assert args.command == "serve" and args.redis == "redis://127.0.0.1:6390/0" and args.host == "0.0.0.0"
+        assert service["network_mode"] == "host" and "redis" in service["depends_on"]
+        assert service["build"]["dockerfile"] == "docker/Dockerfile"
+        assert service["stop_grace_period"] == "15m"  # room for the drain (drain_timeout_s = 900 s)
+    lobby, game = (parse_cli(services[n]["command"]) for n in ("lobby", "game"))
+    assert (lobby.port, lobby.public_url) == (8100, "ws://localhost:8100")
+    # --scale game=N: no fixed port, no container name; each replica advertises the port it bound.
+    assert (game.port, game.public_url) == (0, "ws://localhost:0")
+    assert "ports" not in services["game"] and "container_name" not in services["game"]
 
 
 def test_compose_bakes_in_no_secrets():

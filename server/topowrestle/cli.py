@@ -38,9 +38,6 @@ def _cmd_serve(args: argparse.Namespace) -> int:
     if args.redis is not None:
         from topowrestle.cluster.options import ClusterOptions
 
-        if args.port == 0 and args.public_url is None:
-            print("topowrestle serve: --redis with --port 0 needs --public-url", file=sys.stderr)
-            return 2
         public = args.public_url or f"ws://{'127.0.0.1' if args.host in ('0.0.0.0', '::') else args.host}:{args.port}"
         cluster = ClusterOptions(args.redis, public)
     elif args.public_url is not None:

@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from typing import Any
 
 import redis.asyncio as aioredis
+from redis.asyncio.retry import Retry
 from redis.backoff import NoBackoff
 from redis.exceptions import RedisError
-from redis.retry import Retry
 
 #: How long a match id stays mapped to its process after the last heartbeat that listed it (seconds).
 REMEMBER_S = 3600.0

@@ -146,9 +146,14 @@ class ClusterNode:
             self._wake.clear()
 
     # ------------------------------------------------------------------ placement and lookup
-    def local_answer(self, answer: dict[str, Any]) -> dict[str, Any]:
-        """A create answer of this process, with its absolute websocket URL and id; publishes it."""
-        self.poke()
+    async def local_answer(self, answer: dict[str, Any]) -> dict[str, Any]:
+        """A create answer of this process, with its absolute websocket URL and id. The match is in the
+        directory before the answer leaves (any process finds it at once), unless Redis just went away:
+        then the next heartbeat lists it."""
+        try:
+            await self.publish()
+        except DirectoryUnavailableError:
+            self.poke()
         return {**answer, "ws": self.ws_url, "process": self.id}
 
     async def place(self, body: dict[str, Any], here: Callable[[], Awaitable[dict[str, Any]]]) -> dict[str, Any]:

@@ -42,7 +42,7 @@ def add_cluster_routes(app: FastAPI, node: ClusterNode, body_model: type[BaseMod
         if node.draining:
             raise HTTPException(503, detail={"code": "draining",
                                              "message": "this process is draining: it takes no new matches"})
-        return node.local_answer(await create_here(request, body))
+        return await node.local_answer(await create_here(request, body))
 
     @app.post("/api/matches", status_code=201)
     async def place_match(request: Request, body: body_model | None = None) -> dict:  # type: ignore[valid-type]

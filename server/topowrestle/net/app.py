@@ -218,12 +218,14 @@ def serve(host: str = "127.0.0.1", port: int = 8000, settings: Settings | None =
     # Process-wide, set explicitly rather than inherited: how long the tick thread may keep the GIL while
     # the event loop waits for it (and the reverse). It bounds the socket latency a running tick adds.
     sys.setswitchinterval(settings.gil_switch_interval_s)
-    app = create_app(settings, cluster=cluster)
     try:
         sock = listening_socket(host, port, settings)
     except OSError as exc:
         raise ListenError(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from exc
     port = sock.getsockname()[1]  # the real one when port 0 asked for any free port
+    if cluster is not None:  # a public URL with port 0 (scaled replicas) means the port just bound
+        cluster = cluster.on_port(port)
+    app = create_app(settings, cluster=cluster)
     print(f"topowrestle {__version__}: open http://{host}:{port}  (Ctrl+C to stop; tick {settings.tick_hz:g} Hz, "
           f"snapshots {settings.snapshot_hz:g} Hz)", flush=True)
     config = uvicorn_config(app, settings, host, port, log_level=log_level)
