@@ -9,12 +9,18 @@ are about behaviour (where matches go, what the directory says, that ticks go on
 import asyncio
 import contextlib
 import signal
+import socket
+import subprocess
+import sys
+import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
 from topowrestle.bots import GameClient
+from topowrestle.cluster.node import http_origin, public_websocket_url
+from topowrestle.cluster.options import ClusterOptions
 from topowrestle.cluster.redis_server import RedisServer, redis_server_binary
 from topowrestle.net.live import LiveServer, free_port
 
@@ -210,3 +216,41 @@ def test_a_killed_process_leaves_the_directory_within_its_ttl_and_new_matches_go
     assert reply["detail"]["reason"] == "process_gone" and "left the cluster" in reply["detail"]["message"]
     assert all(a.create_match()["ws"] == a.ws_url for _ in range(3))  # the only live process left
     assert doomed not in {m["id"] for m in a.get("/api/matches")["matches"]}
+
+
+def test_topowrestle_cluster_starts_redis_and_n_processes_on_consecutive_ports_and_drains_them(redis):
+    while True:  # two free consecutive ports
+        port = free_port()
+        with contextlib.suppress(OSError), socket.socket() as probe:
+            probe.bind(("127.0.0.1", port + 1))
+            break
+    argv = [sys.executable, "-m", "topowrestle", "cluster", "--workers", "2", "--port", str(port),
+            "--set", "cluster_heartbeat_s=0.25", "--set", "cluster_ttl_s=1.5"]
+    with tempfile.TemporaryFile(mode="w+") as log:
+        launcher = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
+        try:
+            second = LiveServer(port=port + 1)  # (only its HTTP helpers: the launcher started the process)
+            until(lambda: len(second.get("/api/cluster")["processes"]) == 2, "both processes registered", 60)
+            assert sorted(p["ws"] for p in second.get("/api/cluster")["processes"]) == [
+                f"ws://127.0.0.1:{port}/ws", f"ws://127.0.0.1:{port + 1}/ws"]
+            log.seek(0)
+            assert f"lobby: http://127.0.0.1:{port}" in log.read()
+            launcher.send_signal(signal.SIGTERM)
+            assert launcher.wait(timeout=30) == 0
+        finally:
+            if launcher.poll() is None:
+                launcher.kill()
+    for p in (port, port + 1):  # its processes are gone
+        with pytest.raises(OSError), socket.create_connection(("127.0.0.1", p), timeout=1):
+            pass
+
+
+def test_public_urls():
+    assert public_websocket_url("ws://10.0.0.7:8002") == "ws://10.0.0.7:8002/ws"
+    assert public_websocket_url("wss://game-3.example.org/p/3/ws") == "wss://game-3.example.org/p/3/ws"
+    assert http_origin("wss://game-3.example.org/p/3/ws") == "https://game-3.example.org"
+    assert ClusterOptions("r", "ws://localhost:0").on_port(8123).public_url == "ws://localhost:8123"
+    assert ClusterOptions("r", "ws://localhost:8000").on_port(8123).public_url == "ws://localhost:8000"
+    for bad in ("http://x:1", "ws://", "localhost:8000"):
+        with pytest.raises(ValueError, match="public URL"):
+            public_websocket_url(bad)

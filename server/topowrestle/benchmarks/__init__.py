@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Benchmark modules, in report order. Each has ``run(quick: bool) -> list[Row]``.
-MODULES = ("topology", "control", "fsm", "server")
+MODULES = ("topology", "control", "fsm", "server", "cluster")
 
 
 @dataclass(frozen=True)

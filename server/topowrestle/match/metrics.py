@@ -19,12 +19,13 @@ from typing import Any
 import prometheus_client
 from prometheus_client import CollectorRegistry, generate_latest
 from prometheus_client.core import GaugeMetricFamily, Metric
+from prometheus_client.exposition import CONTENT_TYPE_PLAIN_0_0_4
 from prometheus_client.registry import Collector
 
 LabelValues = tuple[str, ...]
 
-#: The ``Content-Type`` of ``render()``'s text.
-CONTENT_TYPE = prometheus_client.CONTENT_TYPE_LATEST
+#: The ``Content-Type`` of ``render()``'s text: the classic text format every Prometheus reads.
+CONTENT_TYPE = CONTENT_TYPE_PLAIN_0_0_4
 
 #: Tick duration buckets in seconds: dense around the 16.7 ms budget of a 60 Hz tick.
 TICK_BUCKETS = (0.001, 0.002, 0.003, 0.004, 0.005, 0.006, 0.008, 0.010, 0.0125, 0.015, 0.0167, 0.020, 0.025,
