@@ -229,7 +229,8 @@ def test_topowrestle_cluster_starts_redis_and_n_processes_on_consecutive_ports_a
     with tempfile.TemporaryFile(mode="w+") as log:
         launcher = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT)
         try:
-            second = LiveServer(port=port + 1)  # (only its HTTP helpers: the launcher started the process)
+            second = LiveServer()  # (only its HTTP helpers: the launcher started the process)
+            second.port = port + 1
             until(lambda: len(second.get("/api/cluster")["processes"]) == 2, "both processes registered", 60)
             assert sorted(p["ws"] for p in second.get("/api/cluster")["processes"]) == [
                 f"ws://127.0.0.1:{port}/ws", f"ws://127.0.0.1:{port + 1}/ws"]
@@ -238,8 +239,9 @@ def test_topowrestle_cluster_starts_redis_and_n_processes_on_consecutive_ports_a
             launcher.send_signal(signal.SIGTERM)
             assert launcher.wait(timeout=30) == 0
         finally:
-            if launcher.poll() is None:
-                launcher.kill()
+            if launcher.poll() is None:  # stop it the way that also stops its processes and Redis
+                launcher.send_signal(signal.SIGTERM)
+                launcher.wait(timeout=30)
     for p in (port, port + 1):  # its processes are gone
         with pytest.raises(OSError), socket.create_connection(("127.0.0.1", p), timeout=1):
             pass

@@ -8,6 +8,8 @@ Ctrl+C or SIGTERM drains every process (``SIGTERM`` to each: running matches end
 from __future__ import annotations
 
 import argparse
+import contextlib
+import ctypes
 import os
 import signal
 import subprocess
@@ -19,6 +21,15 @@ from topowrestle.cluster.redis_server import RedisServer, RedisServerError
 
 def _cpus() -> list[int]:
     return sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else list(range(os.cpu_count() or 1))
+
+
+def _worker_setup(cpu: int) -> None:
+    """In the worker, before exec: pin it to ``cpu``, and (Linux) have it drain (SIGTERM) should the
+    launcher die without stopping it."""
+    with contextlib.suppress(AttributeError, OSError):
+        os.sched_setaffinity(0, {cpu})
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
 
 
 def worker_command(port: int, host: str, public_host: str, redis_url: str, settings: list[str]) -> list[str]:
@@ -54,10 +65,10 @@ def _cmd_cluster(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, stop)
     try:
         for k in range(workers):
-            cpu = {cpus[k % len(cpus)]}
-            preexec = (lambda cpu=cpu: os.sched_setaffinity(0, cpu)) if hasattr(os, "sched_setaffinity") else None
+            cpu = cpus[k % len(cpus)]
             procs.append(subprocess.Popen(worker_command(args.port + k, args.host, public_host, redis_url,
-                                                         args.set or []), preexec_fn=preexec,
+                                                         args.set or []),
+                                          preexec_fn=lambda cpu=cpu: _worker_setup(cpu),  # type: ignore[misc]
                                           start_new_session=True))  # Ctrl+C reaches us, not the workers
         print(f"topowrestle cluster: {workers} processes on ports {args.port}–{args.port + workers - 1}, "
               f"directory {redis_url}\n  lobby: http://{public_host}:{args.port}  (any port of the range serves "
