@@ -132,7 +132,7 @@ class ClusterNode:
             try:
                 await self.publish()
                 if not self.registered:
-                    log.warning("%s %s the cluster directory as %s (%s)", self.id,
+                    (log.info if first else log.warning)("%s %s the cluster directory as %s (%s)", self.id,
                                 "joined" if first else "re-registered in", self.ws_url, self.directory.url)
                 self.registered = True
             except DirectoryUnavailableError as exc:
@@ -183,7 +183,11 @@ class ClusterNode:
             if reply.status_code == 201:
                 return reply.json()
             if reply.status_code != 503:  # the body was refused (e.g. 422 unknown_move): say why
-                detail = reply.json().get("detail", {})
+                try:
+                    detail = reply.json().get("detail")
+                except ValueError:
+                    detail = None
+                detail = detail if isinstance(detail, dict) else {}
                 raise PlacementError(reply.status_code, detail.get("code", "http_error"),
                                      detail.get("message", f"{target['id']} answered {reply.status_code}"))
         raise PlacementError(503, "cluster_full", f"no live process can take a match ({len(records)} in the "
