@@ -11,7 +11,7 @@ import time
 
 import redis
 
-from topowrestle.net.live import free_port
+from topowrestle.net.live import free_port, stop_process
 
 
 class RedisServerError(RuntimeError):
@@ -62,13 +62,8 @@ class RedisServer:
         raise RedisServerError(f"redis-server did not start on port {self.port}:\n{self._log.read()}")
 
     def stop(self) -> None:
-        if self.proc is not None and self.proc.poll() is None:
-            self.proc.terminate()
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=10)
+        if self.proc is not None:
+            stop_process(self.proc)
         self.proc = None
 
     def __enter__(self) -> RedisServer:
