@@ -18,6 +18,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import pytest
 
+from browser.harness import CHROMIUM, CHROMIUM_ARGS, joined, new_tab
 from topowrestle.bots import GameClient
 from topowrestle.cluster.node import http_origin, public_websocket_url
 from topowrestle.cluster.options import ClusterOptions
@@ -148,6 +149,27 @@ async def test_a_match_created_through_one_process_is_played_through_another(clu
             await GameClient.join(third.ws_url, match["id"], seat=0)
     finally:
         await game.stop()
+
+
+def test_a_link_opened_on_another_processs_page_plays_on_the_process_that_has_the_match(cluster):
+    """Chromium opens a seat link on a's page for a match that b runs, and plays it on b."""
+    from playwright.sync_api import sync_playwright
+
+    if not CHROMIUM.is_file():
+        pytest.fail(f"{CHROMIUM} is missing: run scripts/install-system-packages.sh (make test does)")
+    a, b = cluster[0], cluster[1]
+    match_id = create_here(b)["id"]
+    # Its own Playwright, closed before the next test: the module's async tests need the event loop.
+    with sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=CHROMIUM_ARGS)
+        try:
+            tab = new_tab(chromium, [])
+            tab.page.goto(f"{a.base_url}/?match={match_id}&seat=0")  # a's page, b's match
+            joined(tab)
+            assert tab.match("m.connection.url") == b.ws_url and tab.match("m.seat") == 0
+            assert b.status(match_id)["players"][0]["connected"] and not tab.errors
+        finally:
+            chromium.close()
 
 
 async def test_placement_follows_the_measured_load(cluster):
