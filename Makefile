@@ -10,13 +10,14 @@ PY_STAMP := $(VENV)/.installed
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: help setup run test test-quick lint bench clean client system-packages test-js kernels
+.PHONY: help setup run test test-quick lint bench holds clean client system-packages test-js kernels
 
 help:
 	@echo "make run    set up, then start the server on http://$(HOST):$(PORT)"
 	@echo "make test   set up, then ruff, mypy and every test"
 	@echo "make test-quick  the in-process tests that take seconds (pytest -m, see README)"
 	@echo "make bench  set up, then print the benchmark figures"
+	@echo "make holds  redraw docs/holds/ (every built-in move's simulated hold, and the contact sheet)"
 	@echo "make client build the web client (npm ci once, then Vite) into client_web/dist"
 	@echo "make clean  remove the virtualenv and build outputs"
 
@@ -90,6 +91,9 @@ test-quick: setup
 
 bench: setup
 	@OPENBLAS_NUM_THREADS=1 OMP_NUM_THREADS=1 MKL_NUM_THREADS=1 $(BIN)/topowrestle bench $(BENCH_ARGS)
+
+holds: setup
+	@$(BIN)/python scripts/render-holds.py
 
 clean:
 	rm -rf $(VENV) client_web/node_modules client_web/dist test-artifacts var/numba-cache

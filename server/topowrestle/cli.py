@@ -55,32 +55,59 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_sim(args: argparse.Namespace) -> int:
-    import json
+def _resolve_move(spec: str, skeleton):
+    """The move ``--move`` names and the file it came from: (Move, absolute path or None).
+
+    A path (it names a file, or has a directory part or a .json suffix) is read from anywhere and need
+    not be named after its move; anything else is a built-in move's name. Raises ``MoveError`` (an
+    unknown name lists the known ones)."""
+    from pathlib import Path
+
+    from topowrestle.control.moves import MoveError, load_move, load_moves
+
+    as_path = Path(spec)
+    if as_path.suffix == ".json" or len(as_path.parts) > 1 or as_path.is_file():
+        return load_move(as_path, skeleton, match_name=False), str(as_path.resolve())
+    moves = load_moves(skeleton)
+    if spec not in moves:
+        raise MoveError(f"unknown move {spec!r}; known: {', '.join(moves)} (or give a move file's path)")
+    return moves[spec], None
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from topowrestle.body import load_skeleton
-    from topowrestle.control.moves import MoveError, load_move, load_moves
+    from topowrestle.control.moves import MoveError
+    from topowrestle.render import render_hold, write_png
+
+    skeleton = load_skeleton()
+    try:
+        move, move_path = _resolve_move(args.move, skeleton)
+    except MoveError as exc:
+        print(f"topowrestle render: {exc}", file=sys.stderr)
+        return 2
+    out = Path(args.out if args.out is not None else f"{move.name}.png")
+    if not out.parent.is_dir():
+        print(f"topowrestle render: no directory {str(out.parent)!r} for {str(out)!r}", file=sys.stderr)
+        return 2
+    write_png(out, render_hold(skeleton, move, args.ticks, dt=1.0 / args.hz, move_path=move_path))
+    print(f"{move.name}: front, side and top views after {args.ticks} ticks against an idle defender -> {out}")
+    return 0
+
+
+def _cmd_sim(args: argparse.Namespace) -> int:
+    import json
+
+    from topowrestle.body import load_skeleton
+    from topowrestle.control.moves import MoveError
     from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
     from topowrestle.match.rules import escape_rule
     from topowrestle.match.settings import Settings
 
     skeleton = load_skeleton()
-    # A path (it names a file, or has a directory part or a .json suffix) is read from anywhere and
-    # need not be named after its move; anything else is a built-in move's name.
-    as_path = Path(args.move)
-    move_path = None
     try:
-        if as_path.suffix == ".json" or len(as_path.parts) > 1 or as_path.is_file():
-            move_path = str(as_path.resolve())
-            move = load_move(as_path, skeleton, match_name=False)
-        else:
-            moves = load_moves(skeleton)
-            if args.move not in moves:
-                print(f"topowrestle sim: unknown move {args.move!r}; known: {', '.join(moves)} "
-                      f"(or give a move file's path)", file=sys.stderr)
-                return 2
-            move = moves[args.move]
+        move, move_path = _resolve_move(args.move, skeleton)
     except MoveError as exc:
         print(f"topowrestle sim: {exc}", file=sys.stderr)
         return 2
@@ -183,6 +210,16 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--json", action="store_true", help="print the report as JSON")
     sim.add_argument("--record", metavar="FILE", help="write both wrestlers' q for every tick (JSON)")
     sim.set_defaults(func=_cmd_sim)
+
+    render = sub.add_parser("render", help="draw a move's simulated hold (front, side, top views) to PNG")
+    render.add_argument("--move", required=True, metavar="NAME|PATH",
+                        help="a built-in move's name, or a move file's path")
+    render.add_argument("--ticks", type=_bounded(int, 1, 1_000_000), default=600,
+                        help="ticks simulated against an idle defender before the picture (default: %(default)s)")
+    render.add_argument("--hz", type=_bounded(float, 1.0, 1000.0), default=60.0,
+                        help="tick rate, Hz (default: %(default)s)")
+    render.add_argument("-o", "--out", metavar="FILE.png", help="where to write (default: NAME.png here)")
+    render.set_defaults(func=_cmd_render)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")
