@@ -6,11 +6,11 @@ draws the final poses; ``scripts/render-holds.py`` does it for every built-in mo
 ``docs/holds/``.
 
 Why a renderer of our own (numpy only) rather than matplotlib or three.js in Chromium: a picture is a
-few hundred shaded spheres and some lines, which numpy draws in well under a second with no new
-dependency to pin, no browser to start and no GPU/driver variance — the pictures are the same
-bytes on every machine, so regenerating them changes only what the moves changed. The cost is
-that this is not pixel-for-pixel what a player sees in the web client (which draws the same capsules
-from the same ``shared/skeleton.json``, with perspective and lighting of its own).
+few thousand shaded spheres and some lines, which numpy draws in about a second with no new
+dependency to pin, no browser to start and no GPU, driver or font variance — the same poses always
+give the same bytes, so regenerating the pictures changes only those whose holds changed. The cost
+is that this is not pixel-for-pixel what a player sees in the web client (which draws the same
+capsules from the same ``shared/skeleton.json``, with perspective and lighting of its own).
 
 How: each view is an orthographic projection onto a camera basis (right r, up u, toward the viewer
 b) fixed to the defender's heading: *front* looks at the defender's chest (its left on the image's
