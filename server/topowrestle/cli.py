@@ -55,38 +55,43 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def _resolve_move(spec: str, skeleton):
-    """The move ``--move`` names and the file it came from: (Move, absolute path or None).
+def _move_argument(spec: str, command: str):
+    """Load the skeleton and the move ``--move`` names: (skeleton, Move, its file's absolute path or
+    None), or None after printing why to stderr (the command then exits 2).
 
     A path (it names a file, or has a directory part or a .json suffix) is read from anywhere and need
-    not be named after its move; anything else is a built-in move's name. Raises ``MoveError`` (an
-    unknown name lists the known ones)."""
+    not be named after its move; anything else is a built-in move's name (an unknown one: the error
+    lists the known ones)."""
     from pathlib import Path
 
+    from topowrestle.body import load_skeleton
     from topowrestle.control.moves import MoveError, load_move, load_moves
 
+    skeleton = load_skeleton()
     as_path = Path(spec)
-    if as_path.suffix == ".json" or len(as_path.parts) > 1 or as_path.is_file():
-        return load_move(as_path, skeleton, match_name=False), str(as_path.resolve())
-    moves = load_moves(skeleton)
+    try:
+        if as_path.suffix == ".json" or len(as_path.parts) > 1 or as_path.is_file():
+            return skeleton, load_move(as_path, skeleton, match_name=False), str(as_path.resolve())
+        moves = load_moves(skeleton)
+    except MoveError as exc:
+        print(f"topowrestle {command}: {exc}", file=sys.stderr)
+        return None
     if spec not in moves:
-        raise MoveError(f"unknown move {spec!r}; known: {', '.join(moves)} (or give a move file's path)")
-    return moves[spec], None
+        print(f"topowrestle {command}: unknown move {spec!r}; known: {', '.join(moves)} (or give a move file's path)",
+              file=sys.stderr)
+        return None
+    return skeleton, moves[spec], None
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from topowrestle.body import load_skeleton
-    from topowrestle.control.moves import MoveError
     from topowrestle.render import render_hold, write_png
 
-    skeleton = load_skeleton()
-    try:
-        move, move_path = _resolve_move(args.move, skeleton)
-    except MoveError as exc:
-        print(f"topowrestle render: {exc}", file=sys.stderr)
+    loaded = _move_argument(args.move, "render")
+    if loaded is None:
         return 2
+    skeleton, move, move_path = loaded
     out = Path(args.out if args.out is not None else f"{move.name}.png")
     if not out.parent.is_dir():
         print(f"topowrestle render: no directory {str(out.parent)!r} for {str(out)!r}", file=sys.stderr)
@@ -99,18 +104,14 @@ def _cmd_render(args: argparse.Namespace) -> int:
 def _cmd_sim(args: argparse.Namespace) -> int:
     import json
 
-    from topowrestle.body import load_skeleton
-    from topowrestle.control.moves import MoveError
     from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
     from topowrestle.match.rules import escape_rule
     from topowrestle.match.settings import Settings
 
-    skeleton = load_skeleton()
-    try:
-        move, move_path = _resolve_move(args.move, skeleton)
-    except MoveError as exc:
-        print(f"topowrestle sim: {exc}", file=sys.stderr)
+    loaded = _move_argument(args.move, "sim")
+    if loaded is None:
         return 2
+    skeleton, move, move_path = loaded
     kind, *rest = args.defender
     if kind not in ("idle", "kneel", "drag-script") or (kind == "drag-script") != (len(rest) == 1) or len(rest) > 1:
         print("topowrestle sim: --defender takes idle, kneel, or drag-script FILE", file=sys.stderr)
