@@ -205,9 +205,13 @@ class SelfClearance(CapsuleClearance):
     wrestler's own non-adjacent capsule pairs (``geometry.self_clearance_pairs``: an arm against the
     torso, pelvis, head, legs and the other arm, the legs against each other), both capsules moving
     with x. Pruned the same way (``StepContext.self_pairs``); an overlapping pair gets "no worse" and
-    ``SeparationTask`` pushes it apart.
+    ``SeparationTask`` pushes it apart. The skin is wider than between the bodies (5 mm, not 2): a
+    limb's own pairs turn about joints a step rotates by up to 0.06 rad, and the linearised distance
+    under-predicts how far the capsules then close — measured up to ~1 cm in a kneeling rear choke with
+    the 2 mm skin.
     """
 
+    skin: float = 0.005
     name = "self_clearance"
     own = True
 
