@@ -25,3 +25,19 @@ def pytest_collection_modifyitems(config, items) -> None:
     missing = [item.nodeid for item in items if not any(item.get_closest_marker(c) for c in CATEGORIES)]
     if missing:
         raise pytest.UsageError(f"tests without a unit/process/browser marker (see pyproject.toml): {missing[:5]}")
+
+
+@pytest.fixture(scope="module")
+def skeleton():
+    """The built-in skeleton (``shared/skeleton.json``); tests treat it as read-only."""
+    from topowrestle.body import load_skeleton
+
+    return load_skeleton()
+
+
+@pytest.fixture(scope="module")
+def moves(skeleton):
+    """The built-in moves by name (``shared/moves``)."""
+    from topowrestle.control.moves import load_moves
+
+    return load_moves(skeleton)

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
 from topowrestle.control import Grip, MoveError, load_move, parse_move
 from topowrestle.control.simulate import run_scenario, tangle_label
 from topowrestle.control.tasks import tangle_block
@@ -20,10 +19,6 @@ HZ = 60
 DATA = Path(__file__).parent / "data" / "moves"
 GRIP_MOVES = ["rear_bear_hug_locked", "hammerlock_wrist"]
 
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
 
 
 def grip_reach(skeleton, result, move) -> np.ndarray:

@@ -7,8 +7,6 @@ import sys
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
-from topowrestle.control.moves import load_moves
 from topowrestle.control.simulate import kneel_script, run_scenario, tangle_label
 from topowrestle.match.rules import escape_rule
 from topowrestle.match.settings import Settings
@@ -19,14 +17,6 @@ HZ = 60
 TEN_SECONDS = 10 * HZ
 
 
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
-
-
-@pytest.fixture(scope="module")
-def moves(skeleton):
-    return load_moves(skeleton)
 
 
 def assert_physically_sound(result) -> None:

@@ -14,14 +14,6 @@ pytestmark = [pytest.mark.unit, pytest.mark.slow]
 HZ = 60
 
 
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
-
-
-@pytest.fixture(scope="module")
-def moves(skeleton):
-    return load_moves(skeleton)
 
 
 def names(skeleton, *pair):

@@ -11,9 +11,8 @@ import sys
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
 from topowrestle.control.duel import Duel
-from topowrestle.control.moves import MoveError, load_moves, parse_move
+from topowrestle.control.moves import MoveError, parse_move
 from topowrestle.control.reach import reachable_range
 from topowrestle.control.simulate import run_scenario, start_configurations, tangle_label
 from topowrestle.control.tasks import WritheTask, tangle_block
@@ -22,14 +21,6 @@ from topowrestle.topology import topology_coordinates, topology_coordinates_and_
 pytestmark = [pytest.mark.unit, pytest.mark.slow]
 
 
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
-
-
-@pytest.fixture(scope="module")
-def moves(skeleton):
-    return load_moves(skeleton)
 
 
 # ---------------------------------------------------------------- the coordinates' derivative

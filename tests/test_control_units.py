@@ -6,7 +6,6 @@ import math
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
 from topowrestle.control import (
     SOLVERS,
     BodyState,
@@ -34,10 +33,6 @@ from topowrestle.topology import writhe_matrix
 
 pytestmark = pytest.mark.unit
 
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
 
 
 def close_pair(skeleton, seed=0):

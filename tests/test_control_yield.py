@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
 from topowrestle.control.limits import Compliance
 from topowrestle.control.moves import load_move
 from topowrestle.control.simulate import kneel_script, load_script, run_scenario, tangle_label
@@ -17,10 +16,6 @@ pytestmark = [pytest.mark.unit, pytest.mark.slow]
 HZ = 60
 DATA = Path(__file__).parent / "data" / "moves"
 
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
 
 
 @pytest.fixture(scope="module")

@@ -5,17 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from topowrestle.body import load_skeleton
 from topowrestle.control.moves import Placement
 from topowrestle.fsm import ENGAGE_DISTANCE, incidence_matrix, relation, route_writhes, skeleton_routes, tangle_list
 from topowrestle.topology import writhe_matrix
 
 pytestmark = pytest.mark.unit
 
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
 
 
 @pytest.fixture(scope="module")

@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from topowrestle import kernels
-from topowrestle.body import load_skeleton
 from topowrestle.control.context import NEAR_CLEARANCE, BodyState, PairState, StepContext
 from topowrestle.control.geometry import segment_distance_rows, segment_distances
 from topowrestle.topology import desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
@@ -43,10 +42,6 @@ def close(ref: np.ndarray, out: np.ndarray) -> None:
     scale = max(1.0, float(np.abs(ref).max(initial=0.0)))
     np.testing.assert_allclose(out, ref, rtol=RTOL, atol=RTOL * scale)
 
-
-@pytest.fixture(scope="module")
-def skeleton():
-    return load_skeleton()
 
 
 # ---------------------------------------------------------------- forward kinematics + Jacobian

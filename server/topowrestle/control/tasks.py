@@ -6,6 +6,8 @@ i.e. P += 2 Aᵀ W A, q += −2 Aᵀ W b). New behaviour is a new task, not a br
 
 The paper's slack δ (eq. 8, 13) is eliminated: minimising ‖δ‖² subject to T + ΔT − T_d + δ = 0 is the
 same as minimising ‖t + G x − t_d‖², so ``WritheTask`` is the rows A = G, b = t_d − t.
+
+The tasks stay in one module (~400 lines): each is a short class and they are read side by side.
 """
 
 from __future__ import annotations

@@ -3,7 +3,8 @@
 Paper (Ho & Komura, wrestling FSM) §4.1 eq. (1) integrated in closed form over two straight
 segments, and §4.2 eq. (2): the writhe matrix ``T[i, j] = GLI(segment i of S1, segment j of S2)``.
 The formulas are those of ``docs/topology.md`` §1–3 (the maths spec); this module implements
-them exactly, vectorised over all segment pairs at once.
+them exactly, vectorised over all segment pairs at once. (One file of ~400 lines on purpose: the
+closed form, its guards and its analytic gradient are one derivation and are read together.)
 
 Conventions
 -----------
