@@ -29,7 +29,10 @@ def test_coordinate_gradient_matches_central_differences(shape):
     rng = np.random.default_rng(sum(shape))
     T = rng.normal(size=shape) * 0.1 + 0.04
     coords, gradient, anisotropy = topology_coordinates_and_gradient(T)
-    assert coords == topology_coordinates(T) and 0.0 < anisotropy <= 1.0
+    reference = topology_coordinates(T)  # (compiled moments by default: equal to rounding)
+    assert np.allclose([coords.writhe, *coords.center, coords.density],
+                       [reference.writhe, *reference.center, reference.density], rtol=0, atol=1e-12)
+    assert 0.0 < anisotropy <= 1.0
     h = 1e-7
     for i in range(shape[0]):
         for j in range(shape[1]):

@@ -10,6 +10,8 @@ import pytest
 from topowrestle.control.limits import Compliance
 from topowrestle.control.moves import load_move
 from topowrestle.control.simulate import kneel_script, load_script, run_scenario, tangle_label
+from topowrestle.match.rules import escape_rule
+from topowrestle.match.settings import Settings
 
 pytestmark = [pytest.mark.unit, pytest.mark.slow]
 
@@ -85,7 +87,8 @@ def test_a_drag_holds_the_arms_down_against_the_lift(skeleton, lift, tmp_path):
 @pytest.mark.parametrize("react_at, escapes", [(0.2, True), (3.0, False)])
 def test_the_papers_escape_still_holds_against_the_yielding_defender(skeleton, react_at, escapes):
     move = load_move(Path(__file__).parent.parent / "shared" / "moves" / "rear_choke.json", skeleton)
-    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at), 10 * HZ, yielding=True)
+    result = run_scenario(skeleton, move, kneel_script(skeleton, react_at), 10 * HZ, yielding=True,
+                          ends=escape_rule(Settings()))
     neck = result.writhe[tangle_label(move.tangles[0])]
     assert bool(result.events) == escapes
     if escapes:

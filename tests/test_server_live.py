@@ -134,12 +134,16 @@ async def test_against_the_escaping_bot_escapes_happen(server):
             escapes.append(message)
         return len(escapes) >= 2
 
-    escaper = asyncio.create_task(run_bot(server.ws_url, mid, seat=1, kind="escaper", deadline=deadline()))
-    attacker = await run_bot(server.ws_url, mid, seat=0, kind="attacker", deadline=deadline(), until=second_escape)
+    # Rematches: a hold the kneel cannot undo is locked now and then (bodies no longer pass through
+    # themselves, so e.g. the arm drag is not escaped by kneeling); the match goes on until two escapes.
+    escaper = asyncio.create_task(run_bot(server.ws_url, mid, seat=1, kind="escaper", deadline=deadline(),
+                                          rematches=5))
+    attacker = await run_bot(server.ws_url, mid, seat=0, kind="attacker", deadline=deadline(), until=second_escape,
+                             rematches=5)
     escaper.cancel()
     assert len(escapes) == 2, attacker.kinds()
     assert all(e["seat"] == 1 and e["reason"] in ("untangled", "stalled") for e in escapes)
-    assert attacker.kinds().count("move_started") >= 2 and "lock" not in attacker.kinds()
+    assert attacker.kinds().count("move_started") >= 2
 
 
 # ---------------------------------------------------------------- seats
