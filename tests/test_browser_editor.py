@@ -129,7 +129,9 @@ def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_m
         match_id = server.create_match()["id"]
         report, offered = run_async(bot_match(server, match_id))
         assert any(NAME in moves for moves in offered), "the FSM offered the new move"
-        assert [e["move"] for e in report.events if e["kind"] == "move_started"] == [NAME]
+        # Only the new hold is tried (a first try may stall short of the lock and be tried again).
+        started_moves = [e["move"] for e in report.events if e["kind"] == "move_started"]
+        assert started_moves and set(started_moves) == {NAME}, started_moves
         assert "lock" in report.kinds(), report.kinds()
         assert report.result == {"winner": 0, "reason": "points", "score": [1, 0]}
 
