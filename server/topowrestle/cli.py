@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 #: Modules adding subcommands: each defines ``register(subparsers)``; a missing module is skipped.
-PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli", "topowrestle.cluster.cli")
+PLUGIN_MODULES = ("topowrestle.fsm.cli", "topowrestle.match.cli", "topowrestle.cluster.cli", "topowrestle.replay.cli")
 
 
 def _cmd_serve(args: argparse.Namespace) -> int:

@@ -205,8 +205,8 @@ def contact_sheet(images: Sequence[np.ndarray], columns: int = 3, shrink: int = 
     return sheet
 
 
-def write_png(path: str | Path, image: np.ndarray) -> None:
-    """Write an (H, W, 3) uint8 RGB array as an 8-bit truecolour PNG (no filtering, zlib level 9)."""
+def png_bytes(image: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 RGB array as the bytes of an 8-bit truecolour PNG (no filtering, zlib level 9)."""
     image = np.ascontiguousarray(image, dtype=np.uint8)
     h, w, channels = image.shape
     if channels != 3:
@@ -216,8 +216,13 @@ def write_png(path: str | Path, image: np.ndarray) -> None:
     def chunk(kind: bytes, data: bytes) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
-    Path(path).write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
-                           + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+
+
+def write_png(path: str | Path, image: np.ndarray) -> None:
+    """Write an (H, W, 3) uint8 RGB array to ``path`` as a PNG (``png_bytes``)."""
+    Path(path).write_bytes(png_bytes(image))
 
 
 # --- text ------------------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ import secrets
 import threading
 import time
 from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -25,7 +25,7 @@ from topowrestle.match.errors import ErrorCode, GameError
 from topowrestle.match.game import MatchLogic
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.offers import FsmUnavailableError, Offers
-from topowrestle.match.runner import MatchRunner
+from topowrestle.match.runner import MatchRunner, Observer
 from topowrestle.match.seats import token_hash
 from topowrestle.match.settings import Settings
 
@@ -83,6 +83,8 @@ class MatchManager:
                          if settings.tick_in_thread else None)
         self.tick_gate = threading.Semaphore(1)  # the matches' ticks take turns (MatchRunner._timed_tick)
         self._reaper: asyncio.Task | None = None
+        #: Gives each new match its observer (the replay recorder, set by the network layer), or None.
+        self.observer_for: Callable[[str], Observer] | None = None
         self.metrics.gauge("topowrestle_matches", "Matches in this process, by phase.", self._matches_by_phase,
                            ("phase",))
         self.metrics.gauge("topowrestle_clients", "Connected clients, by role.", self._clients_by_role, ("role",))
@@ -109,7 +111,8 @@ class MatchManager:
         if len(self.matches) >= self.settings.max_matches:
             raise ServerFullError(f"this server already runs {len(self.matches)} matches")
         match_id = match_id or secrets.token_urlsafe(MATCH_ID_BYTES)
-        runner = MatchRunner(match_id, self.logic, self.metrics, self.executor, self.tick_gate)
+        observer = self.observer_for(match_id) if self.observer_for is not None else None
+        runner = MatchRunner(match_id, self.logic, self.metrics, self.executor, self.tick_gate, observer=observer)
         self.matches[match_id] = runner
         runner.start()
         self.metrics.matches_created.inc()

@@ -154,6 +154,10 @@ class Metrics:
         metric.bind(self.registry, self.process)
         return metric
 
+    def counter(self, name: str, doc: str, labels: tuple[str, ...] = ()) -> Counter:
+        """Register one more counter (a layer above match adds its own, e.g. the replay recorder's)."""
+        return self._add(Counter(name, doc, labels))
+
     def gauge(self, name: str, doc: str, read: Callable[[], dict[LabelValues, float]],
               labels: tuple[str, ...] = ()) -> Gauge:
         """Register a gauge computed at scrape time (e.g. matches by phase)."""

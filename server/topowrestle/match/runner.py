@@ -67,11 +67,21 @@ class Recipient(Protocol):
     def close(self, code: ErrorCode, message: str) -> None: ...
 
 
+class Observer(Protocol):
+    """Sees what a match sends to everyone and to the spectators (the replay recorder, a layer above).
+    ``observe`` runs on the event loop after each tick and must only queue; ``close`` when the match goes."""
+
+    def observe(self, message: Outgoing) -> None: ...
+
+    def close(self) -> None: ...
+
+
 class MatchRunner:
     """Runs one match: its state, its inbox of intents, its recipients and its loop task."""
 
     def __init__(self, match_id: str, logic: MatchLogic, metrics: Metrics, executor: Executor | None,
-                 gate: threading.Semaphore | None = None, clock: Clock | None = None) -> None:
+                 gate: threading.Semaphore | None = None, clock: Clock | None = None,
+                 observer: Observer | None = None) -> None:
         self.clock: Clock = clock or MonotonicClock()
         self.logic = logic
         self.settings = logic.settings
@@ -83,6 +93,7 @@ class MatchRunner:
         self.players: list[Recipient | None] = [None, None]
         self.spectators: set[Recipient] = set()
         self.stats = LoopStats(window=max(60, int(5 * self.settings.tick_hz)))
+        self.observer = observer
         self._lock = asyncio.Lock()
         self._task: asyncio.Task | None = None
         self._failures_in_row = 0
@@ -158,6 +169,8 @@ class MatchRunner:
             if self.state.disposed:
                 return
             self._deliver(self.logic.dispose(self.state))
+            if self.observer is not None:
+                self.observer.close()
             for recipient in [*self.players, *self.spectators]:
                 if recipient is not None:
                     recipient.close(ErrorCode.MATCH_CLOSED, message)
@@ -252,7 +265,10 @@ class MatchRunner:
                 log.exception("match %s: recovery failed", self.id)
 
     def _deliver(self, messages: list[Outgoing]) -> None:
+        observer = self.observer
         for message in messages:
+            if observer is not None and message.to in ("all", "spectators"):
+                observer.observe(message)
             if message.to == "all":
                 recipients = [*(p for p in self.players if p is not None), *self.spectators]
             elif message.to == "spectators":

@@ -31,6 +31,10 @@ def _setting(default, doc: str, lo: float | None = None, hi: float | None = None
     return field(default=default, metadata={"doc": doc, "lo": lo, "hi": hi})
 
 
+#: String settings for which empty means "unset".
+MAY_BE_EMPTY = frozenset({"replay_operator_token"})
+
+
 @dataclass(frozen=True)
 class Settings:
     """The server's limits (network, per client, per match) and the game's rules.
@@ -149,6 +153,23 @@ class Settings:
                                              "long at most for its running matches to end, then exits",
                                       0.0, 86400.0)
 
+    # ---------------------------------------------------------------- replays (topowrestle.replay)
+    replay_enabled: bool = _setting(True, "record every match played (poses at the snapshot rate, events, result) "
+                                          "into the replay database")
+    replay_db: str = _setting(str(Path(DEFAULT_USER_DIR) / "replays.sqlite"),
+                              f"the replay database (SQLite, WAL mode; default: replays.sqlite in ${USER_DIR_ENV} "
+                              "or <repo>/var)")
+    replay_keep: int = _setting(1000, "replays kept, newest first; older ones are deleted (on start and after "
+                                      "each match)", 1, 10_000_000)
+    replay_max_age_days: float = _setting(30.0, "replays older than this are deleted (on start and after each "
+                                                "match)", 0.0001, 36500.0)
+    replay_flush_s: float = _setting(1.0, "how often the replay writer stores what the matches recorded: a killed "
+                                          "server loses at most this much of a running match", 0.05, 60.0)
+    replay_buffer_frames: int = _setting(900, "frames a match may have waiting for the replay writer (30 s at "
+                                              "30 Hz); more are dropped and counted, the match goes on", 30, 1_000_000)
+    replay_operator_token: str = _setting("", "the bearer token that may DELETE /api/replays/{id}; empty (the "
+                                              "default): nobody may delete")
+
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
@@ -157,7 +178,7 @@ class Settings:
                     raise SettingsError(f"{f.name} must be true or false, got {value!r}")
                 continue
             if isinstance(f.default, str):
-                if not isinstance(value, str) or not value:
+                if not isinstance(value, str) or (not value and f.name not in MAY_BE_EMPTY):
                     raise SettingsError(f"{f.name} must be a non-empty string")
                 continue
             kind = int if isinstance(f.default, int) else float

@@ -10,6 +10,8 @@ Routes (details in ``shared/protocol.md``):
 * the posture editor: ``GET /api/editor``, ``GET|POST /api/editor/moves`` (save a user move),
   ``POST /api/editor/rebuild`` and ``GET /api/editor/rebuild[/{id}]`` (the FSM rebuild job),
   ``WS /ws/editor`` (live solve of a draft);
+* replays: ``GET /api/replays``, ``GET|DELETE /api/replays/{id}``, ``GET /api/replays/{id}/frames`` and
+  ``…/thumbnail.png`` (``net/replay_routes.py``);
 * ``/`` — the built web client (``client_web/dist``) or a placeholder page.
 
 This layer validates and forwards; rules live in ``topowrestle.match``.
@@ -40,6 +42,7 @@ from topowrestle.match.settings import Settings
 from topowrestle.net.base import TRANSPORT_KEY, serve_capped
 from topowrestle.net.editor_routes import add_editor_routes
 from topowrestle.net.protocol import MATCH_ID_PATTERN
+from topowrestle.net.replay_routes import add_replay_routes
 from topowrestle.net.server import GameServer
 from topowrestle.net.session import ClientSession
 
@@ -240,6 +243,7 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
                                                  game.manager).run())
 
     add_editor_routes(app, game)
+    add_replay_routes(app, game)
 
     if (CLIENT_DIST / "index.html").is_file():
         app.mount("/", StaticFiles(directory=CLIENT_DIST, html=True), name="client")

@@ -20,6 +20,7 @@ from topowrestle.match.settings import Settings
 from topowrestle.net.base import Slots
 from topowrestle.net.editor import EditorServices, editor_messages
 from topowrestle.net.protocol import Protocol
+from topowrestle.replay import ReplayStore, ReplayWriter, Retention
 
 log = logging.getLogger("topowrestle.net")
 
@@ -42,12 +43,24 @@ class GameServer:
         # sequential); each solver tick takes its turn at the matches' tick gate.
         self.editor_executor = ThreadPoolExecutor(max(1, self.settings.max_editor_sessions),
                                                   thread_name_prefix="editor")
+        # Replays: the store the API reads, the writer thread the matches' recorders feed (docs/replays.md).
+        self.replays: ReplayStore | None = None
+        self.replay_writer: ReplayWriter | None = None
+        if self.settings.replay_enabled:
+            self.replays = ReplayStore(self.settings.replay_db)
+            self.replay_writer = ReplayWriter(
+                self.replays, self.logic.skeleton.dof_names, self.settings.tick_hz, self.settings.snapshot_hz,
+                Retention(self.settings.replay_keep, self.settings.replay_max_age_days * 86400.0), self.metrics,
+                flush_s=self.settings.replay_flush_s, buffer_frames=self.settings.replay_buffer_frames)
+            self.manager.observer_for = self.replay_writer.recorder
         self.editor = EditorServices(
             self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton)),
             self.editor_executor,
             functools.partial(taking_turns, self.manager.tick_gate, self.settings.tick_gate_wait_s))
 
     async def start(self) -> None:
+        if self.replay_writer is not None:
+            await asyncio.to_thread(self.replay_writer.start)
         await self.manager.start()
 
     async def stop(self) -> None:
@@ -58,6 +71,8 @@ class GameServer:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
         await self.manager.stop()
+        if self.replay_writer is not None:  # after the matches: their recordings end and are flushed
+            await asyncio.to_thread(self.replay_writer.stop)
         self.editor_executor.shutdown(wait=False, cancel_futures=True)
 
     # ------------------------------------------------------------------ the FSM in service
