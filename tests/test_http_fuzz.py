@@ -21,7 +21,9 @@ ROUTES = [("GET", "/healthz"), ("GET", "/metrics"), ("GET", "/api/skeleton"), ("
           ("POST", "/api/matches"), ("GET", "/api/matches"), ("GET", "/api/matches/{match_id}"),
           ("GET", "/api/editor"), ("GET", "/api/editor/moves"), ("POST", "/api/editor/moves"),
           ("DELETE", "/api/editor/moves/{name}"), ("POST", "/api/editor/rebuild"), ("GET", "/api/editor/rebuild"),
-          ("GET", "/api/editor/rebuild/{job_id}"), ("GET", "/api/openapi.json"), ("GET", "/")]
+          ("GET", "/api/editor/rebuild/{job_id}"), ("GET", "/api/openapi.json"), ("GET", "/"),
+          ("GET", "/api/replays"), ("GET", "/api/replays/{replay_id}"), ("DELETE", "/api/replays/{replay_id}"),
+          ("GET", "/api/replays/{replay_id}/frames"), ("GET", "/api/replays/{replay_id}/thumbnail.png")]
 #: Capacity refusals the API documents (max_matches / max_bots; the user library full).
 CAPACITY = {503, 507}
 
