@@ -103,7 +103,8 @@ def test_retention_prunes_by_count_and_by_age_but_never_a_recording(tmp_path):
         ids = [ReplayStore.begin(conn, f"m{k}", now - 86400 * k, [], 60.0, 30.0) for k in range(6)]
         ReplayStore.add_event(conn, ids[5], 0, {"tick": 1, "kind": "match_started"})
     with store.reader() as conn, transaction(conn):  # older than 3.5 days: m4, m5 (m5 is still recording)
-        assert ReplayStore.prune(conn, Retention(keep=100, max_age_s=3.5 * 86400), now, keep_ids=frozenset({ids[5]})) == 1
+        pruned = ReplayStore.prune(conn, Retention(keep=100, max_age_s=3.5 * 86400), now, keep_ids=frozenset({ids[5]}))
+        assert pruned == 1
     assert store.get(ids[4]) is None and store.get(ids[5]) is not None
     with store.reader() as conn, transaction(conn):  # keep the newest 2: m0, m1 (and the recording m5)
         assert ReplayStore.prune(conn, Retention(keep=2, max_age_s=1e9), now, keep_ids=frozenset({ids[5]})) == 2
