@@ -71,10 +71,10 @@ def test_an_older_database_is_migrated_in_order_and_keeps_its_rows(tmp_path):
         for statement in MIGRATIONS[0][1]:
             conn.execute(statement)
         conn.execute("INSERT INTO schema_version VALUES (1)")
-        ReplayStore.begin(conn, "m1", 100.0, [], 60.0, 30.0)
+        conn.execute("INSERT INTO replays (match_id, started_at, tick_hz, snapshot_hz) VALUES ('m1', 100, 60, 30)")
     conn.close()
     store = ReplayStore(path)
-    assert store.get(1)["match_id"] == "m1"
+    assert store.get(1)["match_id"] == "m1" and store.get(1)["rules"] == {}  # version 3's column, defaulted
     with store.reader() as c:
         assert c.execute("SELECT max(version) FROM schema_version").fetchone()[0] == SCHEMA_VERSION
         assert c.execute("SELECT count(*) FROM thumbnails").fetchone()[0] == 0  # version 2's table

@@ -5,6 +5,7 @@ import { createMatch, openMatches } from './api.js';
 import { openHelp } from './help.js';
 import { button, listItem } from './dom.js';
 import { absoluteLink, EDITOR_LINK } from './links.js';
+import { ReplayHistory } from './replay-history.js';
 
 const $ = (id) => document.getElementById(id);
 const REFRESH_MS = 4000;
@@ -30,6 +31,7 @@ export class Lobby {
     const name = $('player-name');
     name.value = load(NAME_KEY) ?? '';
     name.onchange = () => save(NAME_KEY, name.value.trim());
+    this.history = new ReplayHistory({ enter });
   }
 
   /** The display name the player typed (the server names seats "player 1/2" otherwise). */
@@ -43,6 +45,7 @@ export class Lobby {
     this.notice(notice);
     $('share').hidden = true;
     this.refresh();
+    this.history.refresh();
     clearInterval(this.timer);
     this.timer = setInterval(() => this.refresh(), REFRESH_MS);
   }

@@ -1,5 +1,5 @@
 // Entry point: the URL decides what is on screen. "/" is the lobby; a match link ("/?match=ID…")
-// is the match view; "/?editor=1" the posture editor. Navigation between them uses the history API, so Back returns to the lobby
+// is the match view; "/?editor=1" the posture editor; "/?replay=ID" a recorded match. Navigation between them uses the history API, so Back returns to the lobby
 // and a reload of a match tab resumes its seat (the token is kept in sessionStorage).
 
 import './styles.css';
@@ -9,9 +9,12 @@ import { EditorView } from './editor.js';
 import { parseLink } from './links.js';
 import { Lobby } from './lobby.js';
 import { MatchView } from './match-view.js';
+import { replayLink } from './replay-model.js';
+import { ReplayView } from './replay-view.js';
 
 let matchView = null;
 let editorView = null;
+let replayView = null;
 
 const lobby = new Lobby({ enter: (path) => navigate(path) });
 
@@ -45,6 +48,20 @@ function route(notice = null) {
     editorView.dispose();
     editorView = null;
   }
+  if (replayView) {
+    replayView.dispose();
+    replayView = null;
+  }
+  const replay = replayLink(location.search);
+  if (replay) {
+    if (replay.bad) {
+      lobby.show({ text: replay.bad, tone: 'error' });
+      return;
+    }
+    lobby.hide();
+    replayView = new ReplayView(replay, { exit: (notice) => { replayView = null; history.pushState(null, '', '/'); lobby.show(notice); } });
+    return;
+  }
   const link = parseLink(location.search);
   if (link.kind === 'editor') {
     lobby.hide();
@@ -62,8 +79,8 @@ function route(notice = null) {
 window.addEventListener('popstate', () => route());
 window.addEventListener('keydown', (event) => {
   // H opens the help from the lobby too (the match view has its own keyboard handling).
-  if (!matchView && !editorView && event.code === 'KeyH' && !(event.target instanceof HTMLInputElement)) toggleHelp();
+  if (!matchView && !editorView && !replayView && event.code === 'KeyH' && !(event.target instanceof HTMLInputElement)) toggleHelp();
 });
 // For the browser tests and curious players: the live match view, read-only by convention.
-Object.defineProperty(window, 'topowrestle', { get: () => ({ match: matchView, editor: editorView }) });
+Object.defineProperty(window, 'topowrestle', { get: () => ({ match: matchView, editor: editorView, replay: replayView }) });
 route();

@@ -15,6 +15,7 @@ import { Keyboard } from './keyboard.js';
 import { matchStatus } from './api.js';
 import { matchSocketUrl, seatTokens } from './links.js';
 import { decodeSnapshot, messages } from './protocol.js';
+import { offerReplay } from './replay-history.js';
 import { RateMeter } from './rates.js';
 import { ServerClock, SnapshotBuffer } from './snapshot-buffer.js';
 import { Stage } from './stage.js';
@@ -183,8 +184,15 @@ export class MatchView {
 
   event(message) {
     if (!this.wrestlers) return; // events before a welcome cannot happen; nothing to show them on
-    if (message.kind === 'match_over') this.result = message;
-    if (message.kind === 'match_started') this.result = null;
+    if (message.kind === 'match_over') {
+      this.result = message;
+      // The recording is flushed within a second: then the replay can be offered.
+      setTimeout(() => { if (!this.disposed) this.replayOffer = offerReplay(this.link.matchId, this.navigate); }, 1500);
+    }
+    if (message.kind === 'match_started') {
+      this.result = null;
+      this.replayOffer?.then((button) => button?.remove());
+    }
     if (DRAG_RESETS.has(message.kind)) this.drag?.cancelAll({ silent: true });
     const shown = eventMessage(message, { seat: this.seat, catalogue: this.catalogue, snapshot: this.latest ?? {} });
     if (shown?.banner) this.hud.banner(shown.banner);
@@ -307,6 +315,7 @@ export class MatchView {
 
   dispose() {
     this.disposed = true;
+    this.replayOffer?.then((button) => button?.remove());
     this.connection.stop();
     this.drag?.dispose();
     this.keyboard?.dispose();

@@ -17,6 +17,7 @@ from topowrestle.match.manager import MatchManager, build_logic, load_logic
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.runner import taking_turns
 from topowrestle.match.settings import Settings
+from topowrestle.match.views import RULES
 from topowrestle.net.base import Slots
 from topowrestle.net.editor import EditorServices, editor_messages
 from topowrestle.net.protocol import Protocol
@@ -51,7 +52,8 @@ class GameServer:
             self.replay_writer = ReplayWriter(
                 self.replays, self.logic.skeleton.dof_names, self.settings.tick_hz, self.settings.snapshot_hz,
                 Retention(self.settings.replay_keep, self.settings.replay_max_age_days * 86400.0), self.metrics,
-                flush_s=self.settings.replay_flush_s, buffer_frames=self.settings.replay_buffer_frames)
+                flush_s=self.settings.replay_flush_s, buffer_frames=self.settings.replay_buffer_frames,
+                rules={k: getattr(self.settings, k) for k in RULES})
             self.manager.observer_for = self.replay_writer.recorder
         self.editor = EditorServices(
             self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton)),

@@ -116,8 +116,10 @@ class ReplayWriter:
     """The thread that writes every recorder's buffer to the ``ReplayStore`` once per ``flush_s``."""
 
     def __init__(self, store: ReplayStore, dof_names: tuple[str, ...], tick_hz: float, snapshot_hz: float,
-                 retention: Retention, metrics: Metrics, flush_s: float = 1.0, buffer_frames: int = 900) -> None:
+                 retention: Retention, metrics: Metrics, flush_s: float = 1.0, buffer_frames: int = 900,
+                 rules: dict | None = None) -> None:
         self.store = store
+        self.rules = rules or {}  # the welcome's rules, stored with each replay (the viewer's HUD needs them)
         self.quantiser = Quantiser(dof_names)
         self.tick_hz, self.snapshot_hz = tick_hz, snapshot_hz
         self.retention = retention
@@ -226,7 +228,7 @@ class ReplayWriter:
                         frames = []
                         assert item.payload is not None
                         state = _Replay(self.store.begin(conn, rec.match_id, item.wall, [], self.tick_hz,
-                                                         self.snapshot_hz))
+                                                         self.snapshot_hz, self.rules))
                         self._event(conn, state, item.payload)
                     elif state is None:
                         continue  # the start was lost (a failed write): nothing to attach these to

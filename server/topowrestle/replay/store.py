@@ -11,7 +11,8 @@ transaction, on every open):
 
 * ``replays`` — one row per match played (``match_started`` … ``match_over``): the match id, start
   and end (Unix seconds), status (``running``, ``finished``; ``interrupted`` for a row a previous
-  process left running), players, result, moves used, duration (s), frame count, bytes stored;
+  process left running), players, result, moves used, duration (s), frame count, bytes stored, and
+  (version 3) the rules the match was played with (as its welcome states them);
 * ``chunks`` — the frames, about one second per row (``topowrestle.replay.codec``);
 * ``events`` — the match's events in order (tick, kind, the event as JSON);
 * ``thumbnails`` — the rendered highlight picture (PNG), a cache filled on first request.
@@ -71,13 +72,16 @@ MIGRATIONS: tuple[tuple[int, tuple[str, ...]], ...] = (
                replay_id INTEGER PRIMARY KEY REFERENCES replays(id) ON DELETE CASCADE,
                png BLOB NOT NULL)""",
     )),
+    (3, (
+        "ALTER TABLE replays ADD COLUMN rules TEXT NOT NULL DEFAULT '{}'",
+    )),
 )
 SCHEMA_VERSION = MIGRATIONS[-1][0]
 
 #: The columns a listing returns (and their JSON-encoded ones).
 SUMMARY_COLUMNS = ("id", "match_id", "started_at", "ended_at", "status", "players", "result", "moves", "duration_s",
-                   "frames", "bytes", "tick_hz", "snapshot_hz", "first_tick", "last_tick")
-JSON_COLUMNS = ("players", "result", "moves")
+                   "frames", "bytes", "tick_hz", "snapshot_hz", "first_tick", "last_tick", "rules")
+JSON_COLUMNS = ("players", "result", "moves", "rules")
 
 
 class StoreError(RuntimeError):
@@ -162,10 +166,11 @@ class ReplayStore:
     # ------------------------------------------------------------------ writes (the writer thread's connection)
     @staticmethod
     def begin(conn: sqlite3.Connection, match_id: str, started_at: float, players: list, tick_hz: float,
-              snapshot_hz: float) -> int:
-        """A new ``running`` replay; its id."""
-        cur = conn.execute("INSERT INTO replays (match_id, started_at, players, tick_hz, snapshot_hz) "
-                           "VALUES (?, ?, ?, ?, ?)", (match_id, started_at, json.dumps(players), tick_hz, snapshot_hz))
+              snapshot_hz: float, rules: dict | None = None) -> int:
+        """A new ``running`` replay; its id. ``rules``: the match's rules as a welcome states them."""
+        cur = conn.execute("INSERT INTO replays (match_id, started_at, players, tick_hz, snapshot_hz, rules) "
+                           "VALUES (?, ?, ?, ?, ?, ?)",
+                           (match_id, started_at, json.dumps(players), tick_hz, snapshot_hz, json.dumps(rules or {})))
         assert cur.lastrowid is not None
         return cur.lastrowid
 
