@@ -155,7 +155,9 @@ export class ReplayView {
     this.clock.seek(markerSeekTime(marker, this.replay.tick_hz));
     this.clock.pause();
     this.shownFrame = null;
-    this.announce(this.events.filter((e) => e.tick === marker.tick));
+    // Only the marker's own event: a lock's round_over and match_over share its tick and would replace its banner.
+    const kind = marker.kind === 'forfeit' ? 'match_over' : marker.kind;
+    this.announce(this.events.filter((e) => e.tick === marker.tick && e.kind === kind));
   }
 
   async share() {
