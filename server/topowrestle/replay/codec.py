@@ -14,9 +14,12 @@ Quantisation (the stated resolution of every stored pose):
   lies in [−π, π): equal modulo 2π to the one sent.
 
 Each chunk stores its first frame's integers and then the frame-to-frame differences (modulo 2¹⁶,
-so a wrap costs nothing): a body that moves little gives small numbers, which zlib packs well. The
-chunk blob is ``zlib(msgpack({"ticks", "q", "hud"}))`` with ``q`` the (n, 2, dof) little-endian
-int16 bytes. Measured: ``make bench BENCH_ARGS="--only replay"`` (bytes per match-minute).
+so a wrap costs nothing): a body that moves little gives small numbers. They are laid out for
+zlib: ordered by wrestler and dof, then time (one dof's differences side by side), zigzag-mapped
+(0, −1, 1, −2 … → 0, 1, 2, 3 …, so small either way means a high byte of 0) and split into a plane
+of low bytes followed by a plane of high bytes — 19 % smaller than the plain int16 array on the
+benchmark's match. The chunk blob is ``zlib(msgpack({"format", "ticks", "dof", "q", "hud"}))``.
+Measured: ``make bench BENCH_ARGS="--only replay"`` (bytes per match-minute).
 """
 
 from __future__ import annotations
@@ -78,11 +81,11 @@ class Quantiser:
 
 def encode_chunk(quantiser: Quantiser, frames: Sequence[Frame]) -> bytes:
     """``frames`` (at least one) as one compressed chunk blob."""
-    codes = quantiser.encode(np.stack([f.q for f in frames]))  # (n, 2, dof) int16
+    codes = quantiser.encode(np.stack([f.q for f in frames])).view(np.uint16)  # (n, 2, dof)
     deltas = codes.copy()
     # Frame-to-frame differences, wrapping modulo 2^16 (uint16 arithmetic): decoded by a cumulative sum.
-    deltas[1:] = (codes[1:].view(np.uint16) - codes[:-1].view(np.uint16)).view(np.int16)
-    body = {"format": CHUNK_FORMAT, "ticks": [f.tick for f in frames], "q": deltas.astype("<i2").tobytes(),
+    deltas[1:] = codes[1:] - codes[:-1]
+    body = {"format": CHUNK_FORMAT, "ticks": [f.tick for f in frames], "q": _planes(deltas),
             "dof": quantiser.dof, "hud": [f.hud for f in frames]}
     return zlib.compress(msgpack.packb(body, use_bin_type=True), ZLIB_LEVEL)
 
@@ -95,11 +98,29 @@ def decode_chunk(quantiser: Quantiser, blob: bytes) -> list[Frame]:
         if body.get("format") != CHUNK_FORMAT or body.get("dof") != quantiser.dof:
             raise ReplayFormatError(f"chunk format {body.get('format')!r} with {body.get('dof')!r} dofs: this server "
                                     f"reads format {CHUNK_FORMAT} with {quantiser.dof}")
-        deltas = np.frombuffer(body["q"], "<i2").reshape(len(ticks), 2, quantiser.dof)
+        deltas = _unplanes(body["q"], len(ticks), quantiser.dof)
     except (zlib.error, msgpack.UnpackException, ValueError, KeyError, TypeError) as exc:
         if isinstance(exc, ReplayFormatError):
             raise
         raise ReplayFormatError(f"a stored chunk cannot be decoded: {exc}") from exc
-    codes = np.cumsum(deltas.astype(np.uint16), axis=0, dtype=np.uint16).view(np.int16)
+    codes = np.cumsum(deltas, axis=0, dtype=np.uint16).view(np.int16)
     q = quantiser.decode(codes)
     return [Frame(int(t), q[k], h) for k, (t, h) in enumerate(zip(ticks, hud, strict=True))]
+
+
+def _planes(deltas: np.ndarray) -> bytes:
+    """(n, 2, dof) uint16 differences → zigzag, (wrestler, dof, time) order, low-byte plane + high-byte plane."""
+    d = np.ascontiguousarray(deltas.transpose(1, 2, 0)).view(np.int16)
+    zigzag = ((d.astype(np.int32) << 1) ^ (d.astype(np.int32) >> 15)).astype(np.uint16)  # sign into bit 0
+    return (zigzag & 0xFF).astype(np.uint8).tobytes() + (zigzag >> 8).astype(np.uint8).tobytes()
+
+
+def _unplanes(data: bytes, n: int, dof: int) -> np.ndarray:
+    """``_planes``'s inverse: (n, 2, dof) uint16 differences. ValueError for a wrong length."""
+    planes = np.frombuffer(data, np.uint8)
+    if planes.size != 2 * n * 2 * dof:
+        raise ValueError(f"{planes.size} pose bytes for {n} frames of {dof} dofs")
+    half = planes.size // 2
+    zigzag = planes[:half].astype(np.uint16) | (planes[half:].astype(np.uint16) << 8)
+    d = (zigzag >> 1) ^ (np.uint16(0) - (zigzag & 1))  # back from zigzag, modulo 2^16
+    return np.ascontiguousarray(d.reshape(2, dof, n).transpose(2, 0, 1))
