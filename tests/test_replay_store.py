@@ -140,7 +140,7 @@ def forfeited_match(logic, recorder, ticks: int = 60) -> HeadlessMatch:
 def writer(tmp_path, metrics=None, keep=100) -> ReplayWriter:
     store = ReplayStore(tmp_path / "r.sqlite")
     w = ReplayWriter(store, load_dofs(), 60.0, 30.0, Retention(keep, 1e9), metrics or Metrics(), flush_s=0.05)
-    w._conn = connect(store.path)  # flush() on this thread (the writer thread does the same)
+    w.attach()  # flush() on this thread (the writer thread does the same)
     return w
 
 

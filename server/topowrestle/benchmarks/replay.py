@@ -25,7 +25,6 @@ from topowrestle.match.manager import build_logic
 from topowrestle.match.metrics import Metrics
 from topowrestle.match.settings import Settings
 from topowrestle.replay import ReplayStore, ReplayWriter, Retention
-from topowrestle.replay.store import connect
 
 
 def run(quick: bool) -> list[Row]:
@@ -37,7 +36,7 @@ def run(quick: bool) -> list[Row]:
         store = ReplayStore(Path(tmp) / "replays.sqlite")
         writer = ReplayWriter(store, skeleton.dof_names, settings.tick_hz, settings.snapshot_hz,
                               Retention(1000, 1e9), Metrics())
-        writer._conn = connect(store.path)  # flush() on this thread: the writer thread does exactly this
+        writer.attach()  # flush() on this thread: the writer thread does exactly this
         recorder = writer.recorder("bench")
         match = HeadlessMatch(logic)
         match.start()
@@ -69,7 +68,7 @@ def run(quick: bool) -> list[Row]:
         with store.reader() as conn:
             events_bytes = conn.execute("SELECT coalesce(sum(length(data)), 0) FROM events").fetchone()[0]
         file_bytes = sum(p.stat().st_size for p in Path(tmp).iterdir())
-        writer._conn.close()
+        writer.detach()
     raw_per_min = 2 * skeleton.dof * 4 * settings.snapshot_hz * 60  # q as float32, what the wire carries
     per_min = stored * 60 / seconds
     obs = np.array(observe_s) * 1e3

@@ -19,6 +19,7 @@ and what it held is lost; the writer and the match go on.
 from __future__ import annotations
 
 import logging
+import sqlite3
 import threading
 import time
 from collections import deque
@@ -137,7 +138,7 @@ class ReplayWriter:
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._conn = None
+        self._conn: sqlite3.Connection | None = None
         self._last_log = -LOG_INTERVAL_S
         self.flushes = 0
 
@@ -151,15 +152,16 @@ class ReplayWriter:
 
     def start(self) -> None:
         """Open the writer's connection, mark what a killed predecessor left running, prune, start the thread."""
-        self._conn = connect(self.store.path)
-        with transaction(self._conn):
-            interrupted = self.store.mark_interrupted(self._conn)
-            pruned = self.store.prune(self._conn, self.retention)
+        conn = connect(self.store.path)
+        try:
+            with transaction(conn):
+                interrupted = self.store.mark_interrupted(conn)
+                pruned = self.store.prune(conn, self.retention)
+        finally:
+            conn.close()
         if interrupted or pruned:
             log.info("replays: %d left running by a previous process marked interrupted, %d pruned", interrupted,
                      pruned)
-        self._conn.close()
-        self._conn = None
         self._thread = threading.Thread(target=self._run, name="replay-writer", daemon=True)
         self._thread.start()
 
@@ -178,9 +180,19 @@ class ReplayWriter:
         """Wake the writer for a flush without waiting for its interval (tests, shutdown)."""
         self._wake.set()
 
+    def attach(self) -> None:
+        """Open the writer's connection on the calling thread, to ``flush()`` there without the writer
+        thread (tests, benchmarks: the thread does exactly this)."""
+        self._conn = connect(self.store.path)
+
+    def detach(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
     # ------------------------------------------------------------------ the thread
     def _run(self) -> None:
-        self._conn = connect(self.store.path)
+        self.attach()
         try:
             while True:
                 stopping = self._stop.is_set()
@@ -190,8 +202,7 @@ class ReplayWriter:
                 self._wake.wait(self.flush_s)
                 self._wake.clear()
         finally:
-            self._conn.close()
-            self._conn = None
+            self.detach()
 
     def flush(self) -> None:
         """Write what every recorder buffered; forget recorders whose match is gone and written."""
@@ -224,7 +235,7 @@ class ReplayWriter:
             with transaction(conn):
                 for item in items:
                     if item.kind == "start":
-                        state = self._close(conn, state, frames, None, item.wall)
+                        self._close(conn, state, frames, None, item.wall)  # (an open one ends unfinished)
                         frames = []
                         assert item.payload is not None
                         state = _Replay(self.store.begin(conn, rec.match_id, item.wall, [], self.tick_hz,
@@ -239,8 +250,8 @@ class ReplayWriter:
                         assert item.payload is not None
                         self._event(conn, state, item.payload)
                     elif item.kind == "end":
-                        state = self._close(conn, state, frames, item.payload, item.wall)
-                        frames = []
+                        self._close(conn, state, frames, item.payload, item.wall)
+                        state, frames = None, []
                         finished = True
                 if state is not None:
                     self._chunk(conn, state, frames)
@@ -279,13 +290,12 @@ class ReplayWriter:
 
     def _close(self, conn, state: _Replay | None, frames: list[Frame], end: dict | None, wall: float) -> None:
         if state is None:
-            return None
+            return
         self._chunk(conn, state, frames)
         result = None if end is None else {"winner": end.get("winner"), "reason": end.get("reason"),
                                            "score": end.get("score")}
         self.store.finish(conn, state.replay_id, result, state.moves, wall,
                           "finished" if end is not None else "unfinished")
-        return None
 
     def _prune(self) -> None:
         with self._lock:

@@ -221,7 +221,8 @@ class ReplayStore:
     def page(self, limit: int, before: int | None = None, match_id: str | None = None) -> tuple[list[dict], int | None]:
         """Up to ``limit`` replays, newest first, older than replay id ``before`` (the previous page's
         cursor), optionally of one match; and the cursor of the next page (None: no more)."""
-        where, args = [], []
+        where: list[str] = []
+        args: list[object] = []
         if before is not None:
             where.append("id < ?")
             args.append(before)
