@@ -181,6 +181,12 @@ def test_export_writes_the_sim_record_format(server, played, db, tmp_path):
     frames = frames_of(server, row["id"])
     for t, f in zip(doc["ticks"][::50], frames[::50], strict=True):
         assert np.allclose(np.array(t["q"]).ravel(), np.frombuffer(f["q"], "<f4"), atol=1e-5)
+    # A topowrestle tool reads it like a headless run's record: render draws the lock's frame.
+    picture = tmp_path / "lock.png"
+    drawn = subprocess.run([sys.executable, "-m", "topowrestle", "render", "--record", str(out), "--frame", "-2",
+                            "-o", str(picture)], capture_output=True, text=True, timeout=120)
+    assert drawn.returncode == 0, drawn.stderr
+    assert picture.read_bytes().startswith(b"\x89PNG")
     missing = subprocess.run([sys.executable, "-m", "topowrestle", "replay", "export", "999999", "-o", str(out),
                               "--db", str(db)], capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and "no replay 999999" in missing.stderr

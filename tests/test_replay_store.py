@@ -271,3 +271,17 @@ def test_without_recording_the_routes_say_so(tmp_path):
         response = c.get("/api/replays")
         assert response.status_code == 404 and response.json()["detail"]["code"] == "replays_disabled"
     assert not (tmp_path / "never.sqlite").exists()
+
+
+def test_render_refuses_a_record_it_cannot_draw(skeleton):
+    from topowrestle.render import RecordError, render_record
+
+    good = {"format": "topowrestle-record", "dof_names": list(skeleton.dof_names),
+            "ticks": [{"tick": 0, "time": 0.0, "attacker": 1, "q": [skeleton.neutral().tolist()] * 2}]}
+    for bad, why in [({"format": "x"}, "not a topowrestle record"), ({**good, "dof_names": ["a"]}, "dof_names"),
+                     ({**good, "ticks": [{"q": [[0.0]], "attacker": 0}]}, "2 × 42"),
+                     ({**good, "ticks": [{"q": good["ticks"][0]["q"], "attacker": 5}]}, "attacker 0 or 1")]:
+        with pytest.raises(RecordError, match=why):
+            render_record(skeleton, bad)
+    with pytest.raises(RecordError, match="outside"):
+        render_record(skeleton, good, frame=3)

@@ -98,6 +98,11 @@ def _cmd_render(args: argparse.Namespace) -> int:
 
     from topowrestle.render import render_hold, write_png
 
+    if (args.move is None) == (args.record is None):
+        print("topowrestle render: give --move NAME|PATH or --record FILE", file=sys.stderr)
+        return 2
+    if args.record is not None:
+        return _render_record(args)
     loaded = _move_argument(args.move, "render")
     if loaded is None:
         return 2
@@ -108,6 +113,26 @@ def _cmd_render(args: argparse.Namespace) -> int:
         return 2
     write_png(out, render_hold(skeleton, move, args.ticks, dt=1.0 / args.hz, move_path=move_path))
     print(f"{move.name}: front, side and top views after {args.ticks} ticks against an idle defender -> {out}")
+    return 0
+
+
+def _render_record(args: argparse.Namespace) -> int:
+    """``render --record FILE``: one tick of a record (a headless run's or an exported replay's) to PNG."""
+    import json
+    from pathlib import Path
+
+    from topowrestle.body import load_skeleton
+    from topowrestle.render import RecordError, render_record, write_png
+
+    source = Path(args.record)
+    out = Path(args.out if args.out is not None else f"{source.stem}.png")
+    try:
+        image = render_record(load_skeleton(), json.loads(source.read_text()), args.frame)
+    except (OSError, json.JSONDecodeError, RecordError) as exc:
+        print(f"topowrestle render: {source}: {exc}", file=sys.stderr)
+        return 2
+    write_png(out, image)
+    print(f"{source}: frame {args.frame} -> {out}")
     return 0
 
 
@@ -228,8 +253,10 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=_cmd_sim)
 
     render = sub.add_parser("render", help="draw a move's simulated hold (front, side, top views) to PNG")
-    render.add_argument("--move", required=True, metavar="NAME|PATH",
-                        help="a built-in move's name, or a move file's path")
+    render.add_argument("--move", metavar="NAME|PATH", help="a built-in move's name, or a move file's path")
+    render.add_argument("--record", metavar="FILE", help="draw a tick of this record instead (sim --record, or "
+                                                         "replay export: a recorded match)")
+    render.add_argument("--frame", type=int, default=-1, help="with --record: the tick's index (default: the last)")
     render.add_argument("--ticks", type=_bounded(int, 1, 1_000_000), default=600,
                         help="ticks simulated against an idle defender before the picture (default: %(default)s)")
     render.add_argument("--hz", type=_bounded(float, 1.0, 1000.0), default=60.0,

@@ -1,5 +1,8 @@
 """Pictures of a hold: front, side and top views of both wrestlers' capsules, written to PNG.
 
+``topowrestle render --record FILE [--frame K]`` draws one tick of a record instead — of a headless
+run (``sim --record``) or of a replayed match (``replay export``), which share one format.
+
 ``topowrestle render --move NAME|PATH`` simulates the move against an idle defender with the same
 headless scenario as ``topowrestle sim`` (:func:`topowrestle.control.simulate.run_scenario`) and
 draws the final poses; ``scripts/render-holds.py`` does it for every built-in move into
@@ -74,6 +77,33 @@ def render_hold(skeleton: Skeleton, move: Move, ticks: int = 600, dt: float = 1 
     q_att, q_def = (np.asarray(q, float) for q in result.records[-1]["q"])
     subtitle = f"{move.name}: {ticks} ticks ({ticks * dt:.1f} s) against an idle defender"
     return render_views(skeleton, q_att, q_def, move.display_name, subtitle)
+
+
+class RecordError(ValueError):
+    """A record file (``topowrestle sim --record``, ``topowrestle replay export``) cannot be drawn."""
+
+
+def render_record(skeleton: Skeleton, doc: dict, frame: int = -1) -> np.ndarray:
+    """Draw one tick of a record (decoded JSON; ``frame`` its index, negative from the end): the
+    record's ``attacker`` as the attacker, the other wrestler as the defender. Raises ``RecordError``."""
+    ticks = doc.get("ticks") if isinstance(doc, dict) else None
+    if not isinstance(ticks, list) or not ticks or doc.get("format") != "topowrestle-record":
+        raise RecordError("not a topowrestle record with ticks (format \"topowrestle-record\")")
+    if list(doc.get("dof_names") or []) != list(skeleton.dof_names):
+        raise RecordError("the record's dof_names are not this skeleton's")
+    if not -len(ticks) <= frame < len(ticks):
+        raise RecordError(f"frame {frame} is outside the record's {len(ticks)} ticks")
+    tick = ticks[frame]
+    try:
+        q = np.asarray(tick["q"], float)
+        attacker = int(tick.get("attacker", 0))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RecordError(f"tick {frame} is malformed: {exc!r}") from exc
+    if q.shape != (2, skeleton.dof) or attacker not in (0, 1) or not np.all(np.isfinite(q)):
+        raise RecordError(f"tick {frame}: q must be 2 × {skeleton.dof} finite numbers and attacker 0 or 1")
+    index = frame % len(ticks)
+    subtitle = f"record tick {index} of {len(ticks)} ({float(tick.get('time', 0.0)):.1f} s)"
+    return render_views(skeleton, q[attacker], q[1 - attacker], str(doc.get("move") or "record"), subtitle)
 
 
 def view_basis(view: str, heading: float) -> np.ndarray:
