@@ -4,13 +4,13 @@ thumbnail, and the operator's delete. Thin: validation and status codes here, th
 
 from __future__ import annotations
 
+import asyncio
 import hmac
 
 from fastapi import FastAPI, Header, HTTPException, Query
 from fastapi.responses import Response, StreamingResponse
 
 from topowrestle.replay import Quantiser
-from topowrestle.replay.thumbnail import render_thumbnail
 from topowrestle.replay.views import detail_payload, frame_stream, summary_payload
 
 #: Largest page of ``GET /api/replays``.
@@ -72,9 +72,10 @@ def add_replay_routes(app: FastAPI, game) -> None:
                                  headers={"cache-control": "no-store"})
 
     @app.get("/api/replays/{replay_id}/thumbnail.png")
-    def get_thumbnail(replay_id: str) -> Response:
-        row = row_of(replay_id)
-        png = render_thumbnail(store(), skeleton, row)
+    async def get_thumbnail(replay_id: str) -> Response:
+        row = await asyncio.to_thread(row_of, replay_id)
+        assert game.thumbnails is not None  # (made with the store)
+        png = await game.thumbnails.png(row)
         if png is None:
             raise HTTPException(404, detail={"code": "no_frames", "message": f"replay {row['id']} has no frames yet"})
         # A running replay's highlight may still change; a finished one's never does.

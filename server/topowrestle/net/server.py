@@ -22,6 +22,7 @@ from topowrestle.net.base import Slots
 from topowrestle.net.editor import EditorServices, editor_messages
 from topowrestle.net.protocol import Protocol
 from topowrestle.replay import ReplayStore, ReplayWriter, Retention
+from topowrestle.replay.thumbnail import Thumbnailer
 
 log = logging.getLogger("topowrestle.net")
 
@@ -47,8 +48,10 @@ class GameServer:
         # Replays: the store the API reads, the writer thread the matches' recorders feed (docs/replays.md).
         self.replays: ReplayStore | None = None
         self.replay_writer: ReplayWriter | None = None
+        self.thumbnails: Thumbnailer | None = None
         if self.settings.replay_enabled:
             self.replays = ReplayStore(self.settings.replay_db)
+            self.thumbnails = Thumbnailer(self.replays, self.logic.skeleton)
             self.replay_writer = ReplayWriter(
                 self.replays, self.logic.skeleton.dof_names, self.settings.tick_hz, self.settings.snapshot_hz,
                 Retention(self.settings.replay_keep, self.settings.replay_max_age_days * 86400.0), self.metrics,
@@ -75,6 +78,8 @@ class GameServer:
         await self.manager.stop()
         if self.replay_writer is not None:  # after the matches: their recordings end and are flushed
             await asyncio.to_thread(self.replay_writer.stop)
+        if self.thumbnails is not None:
+            self.thumbnails.close()
         self.editor_executor.shutdown(wait=False, cancel_futures=True)
 
     # ------------------------------------------------------------------ the FSM in service
