@@ -235,7 +235,7 @@ def test_two_concurrent_matches_record_every_frame(server):
 
 
 # ---------------------------------------------------------------- kill -9
-def test_a_server_killed_mid_match_keeps_the_finished_matches_and_the_database_opens(tmp_path):
+def test_a_server_killed_mid_match_keeps_the_finished_matches_the_database_opens_and_retention_prunes(tmp_path):
     db = tmp_path / "replays.sqlite"
     rules = {**RULES, "round_s": 600, "points_to_win": 3, "max_rounds": 3}
     with LiveServer({**rules, "points_to_win": 1, "max_rounds": 1, "replay_db": db}) as first:
@@ -276,3 +276,7 @@ def test_a_server_killed_mid_match_keeps_the_finished_matches_and_the_database_o
         cut = third.get(f"/api/replays/{running['id']}")
         assert cut["status"] == "interrupted" and cut["frames"] >= running["frames"]
         assert len(frames_of(third, running["id"])) == cut["frames"]
+    # Retention: a server that keeps one replay prunes the database to its newest when it starts.
+    with LiveServer({**RULES, "replay_db": db, "replay_keep": 1}) as fourth:
+        assert [r["id"] for r in fourth.get("/api/replays")["replays"]] == [running["id"]]
+        assert http(fourth, "GET", f"/api/replays/{finished['id']}")[0] == 404

@@ -285,3 +285,18 @@ def test_render_refuses_a_record_it_cannot_draw(skeleton):
             render_record(skeleton, bad)
     with pytest.raises(RecordError, match="outside"):
         render_record(skeleton, good, frame=3)
+
+
+def test_starting_the_writer_marks_what_a_killed_server_left_running_and_prunes(tmp_path):
+    store = ReplayStore(tmp_path / "r.sqlite")
+    now = time.time()
+    with store.reader() as conn, transaction(conn):
+        old = ReplayStore.begin(conn, "old", now - 90 * 86400, [], 60.0, 30.0)
+        left = ReplayStore.begin(conn, "left", now - 60, [], 60.0, 30.0)
+    w = ReplayWriter(store, load_dofs(), 60.0, 30.0, Retention(100, 30 * 86400), Metrics(), flush_s=0.05)
+    w.start()  # the real thread
+    try:
+        assert store.get(old) is None
+        assert store.get(left)["status"] == "interrupted"
+    finally:
+        w.stop()
