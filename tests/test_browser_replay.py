@@ -74,13 +74,14 @@ def test_the_end_of_a_match_offers_its_replay_and_the_lock_marker_shows_the_lock
     lock.click()
     assert replay(tab, "r.clock.playing") is False
     assert abs(replay(tab, "r.clock.time") - marker["time"]) < 0.05
-    wait_until(lambda: "Lock!" in tab.text("#banner"), 5, what="the lock banner")
+    wait_until(lambda: tab.page.is_visible("#banner") and "Lock!" in tab.text("#banner"), 5, what="the lock banner")
+    shot = screenshot(tab, "replay-lock")  # (while the banner shows)
     assert tab.page.is_visible("#hud-attack"), "the attack panel of that instant"
     assert int(tab.text("#hud-attack-pct").split()[0]) >= 90
     lock_bar = tab.page.evaluate("() => document.getElementById('hud-lock').style.width")
     assert float(lock_bar.rstrip("%")) >= 90, lock_bar  # held almost lock_hold_s
     assert "attacks" in tab.text("#hud-phase")
-    assert_not_blank(screenshot(tab, "replay-lock"))
+    assert_not_blank(shot)
     assert not [e for e in tab.errors if "favicon" not in e], tab.errors
 
 
