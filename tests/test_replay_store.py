@@ -300,3 +300,18 @@ def test_starting_the_writer_marks_what_a_killed_server_left_running_and_prunes(
         assert store.get(left)["status"] == "interrupted"
     finally:
         w.stop()
+
+
+def test_a_broken_replay_database_leaves_the_game_running_without_recording(tmp_path, caplog):
+    from fastapi.testclient import TestClient
+
+    from topowrestle.net.app import create_app
+
+    junk = tmp_path / "junk.sqlite"
+    junk.write_bytes(b"this is no database" * 200)
+    with caplog.at_level("ERROR", logger="topowrestle.net"), TestClient(create_app(Settings(replay_db=str(junk)))) as c:
+        assert c.get("/healthz").json()["status"] == "ok"
+        assert c.post("/api/matches").status_code == 201
+        assert c.get("/api/replays").json()["detail"]["code"] == "replays_disabled"
+    assert "replays are not recorded" in caplog.text
+    assert junk.read_bytes() == b"this is no database" * 200  # left as it was

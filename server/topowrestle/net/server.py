@@ -21,7 +21,7 @@ from topowrestle.match.views import RULES
 from topowrestle.net.base import Slots
 from topowrestle.net.editor import EditorServices, editor_messages
 from topowrestle.net.protocol import Protocol
-from topowrestle.replay import ReplayStore, ReplayWriter, Retention
+from topowrestle.replay import ReplayStore, ReplayWriter, Retention, StoreError
 from topowrestle.replay.thumbnail import Thumbnailer
 
 log = logging.getLogger("topowrestle.net")
@@ -50,7 +50,11 @@ class GameServer:
         self.replay_writer: ReplayWriter | None = None
         self.thumbnails: Thumbnailer | None = None
         if self.settings.replay_enabled:
-            self.replays = ReplayStore(self.settings.replay_db)
+            try:
+                self.replays = ReplayStore(self.settings.replay_db)
+            except StoreError as exc:  # the game goes on without recording; the replay routes say so
+                log.error("replays are not recorded: %s", exc)
+        if self.replays is not None:
             self.thumbnails = Thumbnailer(self.replays, self.logic.skeleton)
             self.replay_writer = ReplayWriter(
                 self.replays, self.logic.skeleton.dof_names, self.settings.tick_hz, self.settings.snapshot_hz,

@@ -152,13 +152,18 @@ class ReplayWriter:
 
     def start(self) -> None:
         """Open the writer's connection, mark what a killed predecessor left running, prune, start the thread."""
-        conn = connect(self.store.path)
         try:
-            with transaction(conn):
-                interrupted = self.store.mark_interrupted(conn)
-                pruned = self.store.prune(conn, self.retention)
-        finally:
-            conn.close()
+            conn = connect(self.store.path)
+            try:
+                with transaction(conn):
+                    interrupted = self.store.mark_interrupted(conn)
+                    pruned = self.store.prune(conn, self.retention)
+            finally:
+                conn.close()
+        except sqlite3.Error as exc:  # (another process holding the file too long): record anyway
+            self.write_failures.inc()
+            log.error("replays: marking and pruning at start failed (%s); recording goes on", exc)
+            interrupted = pruned = 0
         if interrupted or pruned:
             log.info("replays: %d left running by a previous process marked interrupted, %d pruned", interrupted,
                      pruned)
