@@ -72,7 +72,15 @@ class MatchRecorder:
         self.closed = False
 
     def observe(self, message: Outgoing) -> None:
-        """One message the match sent (audience everyone or spectators): keep what a replay needs."""
+        """One message the match sent (audience everyone or spectators): keep what a replay needs. Never
+        raises: a message it cannot read costs the recording (counted), not the match's loop."""
+        try:
+            self._observe(message)
+        except Exception:
+            self.writer.write_failures.inc()
+            log.exception("replay of match %s: a message could not be recorded", self.match_id)
+
+    def _observe(self, message: Outgoing) -> None:
         payload = message.payload
         kind = payload.get("type")
         if kind == "snapshot":
