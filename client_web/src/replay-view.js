@@ -172,7 +172,8 @@ export class ReplayView {
   }
 
   key(event) {
-    if (event.target instanceof HTMLInputElement || event.target instanceof HTMLSelectElement) return;
+    // A focused control handles its own keys (Space on a focused Play button presses it once, not twice).
+    if (event.target instanceof HTMLInputElement || event.target instanceof HTMLSelectElement || event.target instanceof HTMLButtonElement) return;
     if (event.code === 'Space') { event.preventDefault(); this.clock.toggle(); }
     else if (event.code === 'ArrowLeft') this.clock.seek(this.clock.time - 5);
     else if (event.code === 'ArrowRight') this.clock.seek(this.clock.time + 5);
