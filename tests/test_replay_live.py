@@ -187,6 +187,10 @@ def test_export_writes_the_sim_record_format(server, played, db, tmp_path):
                             "-o", str(picture)], capture_output=True, text=True, timeout=120)
     assert drawn.returncode == 0, drawn.stderr
     assert picture.read_bytes().startswith(b"\x89PNG")
+    listed = subprocess.run([sys.executable, "-m", "topowrestle", "replay", "list", "--db", str(db)],
+                            capture_output=True, text=True, timeout=120)
+    assert listed.returncode == 0 and f"{row['id']:>6}  finished" in listed.stdout, listed.stdout + listed.stderr
+    assert "attacker bot vs idle bot" in listed.stdout
     missing = subprocess.run([sys.executable, "-m", "topowrestle", "replay", "export", "999999", "-o", str(out),
                               "--db", str(db)], capture_output=True, text=True, timeout=120)
     assert missing.returncode == 2 and "no replay 999999" in missing.stderr
