@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import asyncio
 import os
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 
@@ -25,8 +27,17 @@ THUMBNAIL_NICE = 10
 _skeleton: Skeleton | None = None  # the worker process's own, loaded once
 
 
-def _lower_priority() -> None:
+def _start_worker(parent: int) -> None:
+    """The worker's set-up: a lower priority, and an exit as soon as the server that spawned it is gone
+    (even killed with SIGKILL, when nobody shuts the pool down)."""
     os.nice(THUMBNAIL_NICE)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 def draw(q_attacker: list[float], q_defender: list[float], title: str, subtitle: str) -> bytes:
@@ -54,7 +65,8 @@ class Thumbnailer:
 
     def _executor(self) -> ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=_lower_priority)
+            self._pool = ProcessPoolExecutor(1, mp_context=get_context("spawn"), initializer=_start_worker,
+                                             initargs=(os.getpid(),))
         return self._pool
 
     async def png(self, row: dict) -> bytes | None:
@@ -81,6 +93,7 @@ class Thumbnailer:
             return png
 
     def close(self) -> None:
+        """Stop the worker process (waits for a drawing under way: about a second at most)."""
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool.shutdown(wait=True, cancel_futures=True)  # (without waiting, the worker outlives the server)
             self._pool = None
