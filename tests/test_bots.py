@@ -1,13 +1,23 @@
 """Bots: their navigation and escape, and ``topowrestle bot`` playing a match from the shell."""
 
 import math
+import random
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from topowrestle.bots.brains import ESCAPE_DRAGS, Brain, make_brain, placement, walk_toward
+from topowrestle.bots.brains import (
+    ESCAPE_DRAGS,
+    LEVELS,
+    Brain,
+    Level,
+    Reactions,
+    make_brain,
+    placement,
+    walk_toward,
+)
 from topowrestle.bots.client import Poses
 from topowrestle.match import Settings, build_logic
 from topowrestle.match.cli import http_url, websocket_url
@@ -53,24 +63,74 @@ def test_the_escaper_kneels_with_two_ramped_drags_only_when_attacked():
     logic = build_logic(Settings())
     m = HeadlessMatch(logic)
     welcome = m.join().welcome
-    brain = make_brain("escaper", 1, welcome, react_progress=0.3)
+    brain = make_brain("escaper", 1, welcome, react_progress=0.3, level="hard")
     segments = np.stack([logic.skeleton.segments(logic.skeleton.neutral())] * 2)
     poses = Poses(segments, np.zeros((2, 42)))
     calm = {"phase": "free", "paused": False, "attacker": None, "progress": None, "clock": 1.0, "moves": []}
     assert brain.on_snapshot(calm, poses) == []
     attacked = {**calm, "phase": "attack", "attacker": 0, "progress": 0.4}
-    starts = brain.on_snapshot(attacked, poses)
+    assert brain.on_snapshot(attacked, poses) == [], "a person needs a reaction time to start escaping"
+    starts = brain.on_snapshot({**attacked, "clock": 1.0 + LEVELS["hard"].reaction_s}, poses)
     assert [t for t, _ in starts] == ["drag_start"] * len(ESCAPE_DRAGS)
-    moved = brain.on_snapshot({**attacked, "clock": 1.0 + 1.0}, poses)
+    moved = brain.on_snapshot({**attacked, "clock": 1.3 + 1.0}, poses)
     pelvis = next(f for t, f in moved if f["drag"] == 0)
     grab = np.array(starts[0][1]["target"])
     assert np.allclose(np.array(pelvis["target"]) - grab, ESCAPE_DRAGS[0][2], atol=1e-6)  # heading 0: world = body
     assert [t for t, _ in brain.on_snapshot(calm, poses)] == ["drag_end"] * len(ESCAPE_DRAGS)
 
 
-def test_unknown_bot_kinds_are_refused():
+def first_pick_delay(level: str, seed: int, shown_at: float = 2.0, moves=("rear_choke",)) -> float:
+    """Game seconds between an offer first shown (snapshots at 30 Hz) and the attacker bot's pick of it."""
+    welcome = {"moves": [{"name": "rear_choke", "counter": False, "relation": "behind", "distance": 0.3}],
+               "limits": {"max_walk_speed": 1.0, "max_turn_rate": 2.0}}
+    brain = make_brain("attacker", 0, welcome, level=level, seed=seed)
+    poses = Poses(np.zeros((2, 1, 2, 3)), np.zeros((2, 42)))
+    for k in range(600):
+        clock = shown_at + k / 30
+        out = brain.on_snapshot({"phase": "engaged", "paused": False, "attacker": None, "progress": None,
+                                 "clock": clock, "moves": list(moves)}, poses)
+        picks = [f["move"] for t, f in out if t == "pick"]
+        if picks:
+            assert picks == ["rear_choke"]
+            return clock - shown_at
+    raise AssertionError("the bot never picked")
+
+
+@pytest.mark.parametrize("level", ["easy", "normal", "hard"])
+def test_a_bot_picks_an_offer_only_after_a_human_reaction_time(level):
+    spec = LEVELS[level]
+    delays = [first_pick_delay(level, seed) for seed in range(40)]
+    assert min(delays) >= max(0.3, spec.reaction_s - spec.jitter_s) - 1e-9  # never faster than a person
+    if spec.miss_chance == 0:
+        assert max(delays) <= spec.reaction_s + spec.jitter_s + 1 / 30 + 1e-9
+    else:  # some offers go unnoticed at the first glance and are picked one reaction later or more
+        assert max(delays) > spec.reaction_s + spec.jitter_s + 1 / 30
+    assert np.mean(delays) >= spec.reaction_s - 0.05
+
+
+def test_easy_is_slower_than_normal_is_slower_than_hard():
+    means = {level: np.mean([first_pick_delay(level, seed) for seed in range(40)]) for level in LEVELS}
+    assert means["easy"] > means["normal"] > means["hard"]
+    assert not LEVELS["easy"].counters and LEVELS["easy"].escape_depth < 1 <= LEVELS["hard"].escape_depth
+    assert LEVELS["easy"].escape_progress > LEVELS["normal"].escape_progress > LEVELS["hard"].escape_progress
+
+
+def test_an_offer_that_goes_away_is_reacted_to_afresh_when_it_comes_back():
+    reactions = Reactions(Level(0.5, 0.0, 0.0, 0.3, 1.0, True), random.Random(1))
+    assert reactions.ready(["a"], 0.0) == []
+    assert reactions.ready(["a"], 0.49) == []
+    assert reactions.ready(["a", "b"], 0.5) == ["a"]  # b just appeared: its own reaction time
+    assert reactions.ready(["b"], 0.6) == []  # a went away
+    assert reactions.ready(["a", "b"], 1.0) == ["b"]
+    assert reactions.ready(["a", "b"], 1.1) == ["b"]
+    assert reactions.ready(["a", "b"], 1.5) == ["a", "b"]
+
+
+def test_unknown_bot_kinds_and_levels_are_refused():
     with pytest.raises(ValueError, match="unknown bot kind"):
         make_brain("ninja", 0, {})
+    with pytest.raises(ValueError, match="unknown bot level"):
+        make_brain("attacker", 0, {}, level="godlike")
     assert Brain(0, {"moves": [{"name": "a", "counter": True}, {"name": "b", "counter": False}]}).catalogue == [
         {"name": "b", "counter": False}]
 

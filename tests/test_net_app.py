@@ -26,6 +26,7 @@ def test_a_bot_move_must_come_with_a_bot_and_be_in_the_catalogue():
             refused = client.post("/api/matches", json=body)
             assert refused.status_code == 422 and refused.json()["detail"]["code"] == "unknown_move", body
         assert client.post("/api/matches", json={"bot": "attacker", "bot_move": 7}).status_code == 422
+        assert client.post("/api/matches", json={"bot": "attacker", "bot_level": "godlike"}).status_code == 422
         assert client.get("/api/matches").json()["matches"] == [], "a refused request creates no match"
 
 

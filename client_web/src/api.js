@@ -23,10 +23,13 @@ async function request(path, init) {
   return body;
 }
 
-/** Creates a match; `bot` (a bot kind) puts a server-hosted bot in `botSeat`, aiming for `botMove` if
- *  given (a move name). → {id, links, ...} */
-export function createMatch({ bot = null, botSeat = 1, botMove = null } = {}) {
-  const body = bot ? { bot, bot_seat: botSeat, ...(botMove ? { bot_move: botMove } : {}) } : {};
+/** Creates a match; `bot` (a bot kind) puts a server-hosted bot in `botSeat` playing at `botLevel`
+ *  (easy | normal | hard; the server's default when null), aiming for `botMove` if given (a move name).
+ *  → {id, links, ...} */
+export function createMatch({ bot = null, botSeat = 1, botMove = null, botLevel = null } = {}) {
+  const body = bot
+    ? { bot, bot_seat: botSeat, ...(botMove ? { bot_move: botMove } : {}), ...(botLevel ? { bot_level: botLevel } : {}) }
+    : {};
   return request('/api/matches', { method: 'POST', body: JSON.stringify(body) });
 }
 

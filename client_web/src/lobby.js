@@ -11,6 +11,8 @@ const REFRESH_MS = 4000;
 /** The server-hosted opponent for "play against a bot": it attacks when it can and drags to escape. */
 const BOT_KIND = 'sparring';
 const NAME_KEY = 'topowrestle.name';
+const LEVEL_KEY = 'topowrestle.botLevel';
+const BOT_LEVELS = ['easy', 'normal', 'hard'];
 
 const load = (key) => { try { return localStorage.getItem(key); } catch { return null; } };
 const save = (key, value) => { try { localStorage.setItem(key, value); } catch { /* private mode */ } };
@@ -21,7 +23,11 @@ export class Lobby {
     this.enter = enter;
     this.root = $('lobby');
     this.timer = null;
-    $('play-bot').onclick = () => this.create({ bot: BOT_KIND }, (match) => this.enter(match.links.seat0));
+    const level = $('bot-level');
+    level.value = BOT_LEVELS.includes(load(LEVEL_KEY)) ? load(LEVEL_KEY) : 'normal';
+    level.onchange = () => save(LEVEL_KEY, level.value);
+    $('play-bot').onclick = () => this.create({ bot: BOT_KIND, botLevel: level.value },
+      (match) => this.enter(match.links.seat0));
     $('create-match').onclick = () => this.create({}, (match) => this.share(match));
     $('open-help').onclick = openHelp;
     $('open-editor').onclick = () => this.enter(EDITOR_LINK);

@@ -13,11 +13,18 @@ with protocol messages ``(type, fields)``. Kinds:
   reduces the writhe with little motion): it drops to its knees, ducking the head forward and down
   out of the attacker's arms, with two drags (pelvis and head);
 * ``sparring`` — both of the above.
+
+Every kind plays at a **level** (``easy``, ``normal``, ``hard``; ``Level``): how long it takes to react to
+an offer or a counter (a human's reaction time, with jitter), how often it does not notice one at a
+glance, when its escape starts and how far it kneels. A bot never picks an offer the instant it appears:
+at least ``reaction_s − jitter_s`` of game time (0.3 s even on ``hard``) pass first, as for a person
+who sees the icon and presses its key.
 """
 
 from __future__ import annotations
 
 import math
+import random
 from dataclasses import dataclass, field
 from typing import Literal, get_args
 
@@ -43,6 +50,77 @@ PICK_RETRY_S = 0.5
 #: fraction along it, offset in the wrestler's frame), each ramped in over ESCAPE_RAMP_S seconds.
 ESCAPE_DRAGS = KNEEL_DRAGS
 ESCAPE_RAMP_S = KNEEL_SECONDS
+
+
+@dataclass(frozen=True)
+class Level:
+    """How humanly a bot plays (times in game seconds: they stand still while the match is paused).
+
+    ``reaction_s`` ± ``jitter_s`` (uniform): from an offer (or a counter) first shown to the bot's pick;
+    ``miss_chance``: at each glance (one per reaction time) the chance the bot does not notice an offer
+    it could pick — it looks again one reaction time later; ``escape_progress``: the attack's progress
+    (0..1) at which the defending bot starts its escape, plus one reaction time; ``escape_depth``: the
+    fraction of the kneeling drags' offsets it reaches (1: the full escape); ``counters``: whether it
+    picks the counters it is offered while attacked.
+    """
+
+    reaction_s: float
+    jitter_s: float
+    miss_chance: float
+    escape_progress: float
+    escape_depth: float
+    counters: bool
+
+    def reaction(self, rng: random.Random) -> float:
+        """One reaction time (s), never below 0.3 s: nobody presses a key faster after seeing an icon."""
+        return max(0.3, self.reaction_s + rng.uniform(-self.jitter_s, self.jitter_s))
+
+
+BotLevel = Literal["easy", "normal", "hard"]
+#: The levels (protocol.md §1 ``bot_level``; ``topowrestle bot --level``). ``easy`` is slow, misses one
+#: offer in three, escapes late and only half way and never counters: a new player can win rounds.
+LEVELS: dict[str, Level] = {
+    "easy": Level(reaction_s=0.9, jitter_s=0.3, miss_chance=0.35, escape_progress=0.6, escape_depth=0.5,
+                  counters=False),
+    "normal": Level(reaction_s=0.5, jitter_s=0.15, miss_chance=0.1, escape_progress=0.35, escape_depth=1.0,
+                    counters=True),
+    "hard": Level(reaction_s=0.3, jitter_s=0.0, miss_chance=0.0, escape_progress=0.25, escape_depth=1.0,
+                  counters=True),
+}
+BOT_LEVELS: tuple[BotLevel, ...] = get_args(BotLevel)
+assert tuple(LEVELS) == BOT_LEVELS
+DEFAULT_LEVEL: BotLevel = "normal"
+
+
+class Reactions:
+    """When a bot acts on each thing it is offered: a human's reaction time after it shows, with glances
+    that may miss it (``Level``). Keyed by move name; an offer that goes away is forgotten, so one that
+    comes back is reacted to afresh."""
+
+    def __init__(self, level: Level, rng: random.Random) -> None:
+        self.level, self.rng = level, rng
+        self._glance: dict[str, float] = {}  # move → game time of the next look at it
+        self._noticed: set[str] = set()
+
+    def ready(self, offered: list[str], now: float) -> list[str]:
+        """The moves of ``offered`` (in order) the bot has noticed by game time ``now``."""
+        for name in list(self._glance):
+            if name not in offered:
+                del self._glance[name]
+                self._noticed.discard(name)
+        for name in offered:
+            if name not in self._glance:
+                self._glance[name] = now + self.level.reaction(self.rng)
+            elif name not in self._noticed and now >= self._glance[name]:
+                if self.rng.random() >= self.level.miss_chance:
+                    self._noticed.add(name)
+                else:
+                    self._glance[name] = now + self.level.reaction(self.rng)
+        return [name for name in offered if name in self._noticed]
+
+    def clear(self) -> None:
+        self._glance.clear()
+        self._noticed.clear()
 
 
 def wrap(angle: float) -> float:
@@ -95,8 +173,13 @@ class Brain:
     welcome: dict
     attack: bool = True
     escape: bool = False
-    react_progress: float = 0.35  # the escaper starts kneeling once the attack is this far
+    react_progress: float | None = None  # the escape starts this far into an attack (None: the level's)
     prefer: str | None = None  # aim for this move only (when the catalogue has it)
+    level: Level = LEVELS[DEFAULT_LEVEL]
+    seed: int | None = None  # of the reaction times' random draws (None: unpredictable, as a person)
+    _reactions: Reactions = field(init=False)
+    _counters: Reactions = field(init=False)
+    _escape_at: float | None = None  # game time the escape will start (one reaction after the trigger)
     _sent_walk: tuple[float, float, float] = (0.0, 0.0, 0.0)
     _ready_sent: bool = False
     _picked_at: float = -1e9
@@ -104,6 +187,12 @@ class Brain:
     _escape_started: float | None = None
     _grabs: list[np.ndarray] = field(default_factory=list)
     _ramp_sent: float = 0.0
+
+    def __post_init__(self) -> None:
+        rng = random.Random(self.seed)
+        self._reactions, self._counters = Reactions(self.level, rng), Reactions(self.level, rng)
+        if self.react_progress is None:
+            self.react_progress = self.level.escape_progress
 
     @property
     def catalogue(self) -> list[dict]:
@@ -116,7 +205,9 @@ class Brain:
         if event["kind"] == "escape" and event.get("seat") != self.seat:
             self._target += 1  # that one was escaped: try the next move of the catalogue
         if event["kind"] in ("countdown", "match_over"):
-            self._escape_started, self._grabs = None, []
+            self._escape_started, self._escape_at, self._grabs = None, None, []
+            self._reactions.clear()
+            self._counters.clear()
         return []
 
     def on_snapshot(self, snapshot: dict, poses: Poses) -> list[Message]:
@@ -131,21 +222,28 @@ class Brain:
         if snapshot["paused"] or phase in ("countdown", "round_over", "over"):
             return self._walk(out, (0.0, 0.0, 0.0))
         attacked = phase == "attack" and snapshot["attacker"] == 1 - self.seat
+        now = snapshot["clock"]
         if self.escape:
             out.extend(self._escape(snapshot, poses, attacked))
         if phase == "attack":
+            noticed = self._counters.ready(snapshot["moves"] if attacked else [], now)
+            if attacked and self.attack and self.level.counters and noticed and now - self._picked_at >= PICK_RETRY_S:
+                self._picked_at = now
+                out.append(("pick", {"move": noticed[0]}))
             return self._walk(out, (0.0, 0.0, 0.0))
+        self._counters.clear()
         if not self.attack:
             return out
         moves = snapshot["moves"]
         if moves:
-            now = snapshot["clock"]
-            if now - self._picked_at >= PICK_RETRY_S:
-                wanted = self.catalogue[self._target % len(self.catalogue)]["name"]
+            noticed = self._reactions.ready(moves, now)
+            wanted = self.catalogue[self._target % len(self.catalogue)]["name"]
+            choice = wanted if wanted in noticed else (noticed[0] if noticed and self.prefer is None else None)
+            if choice is not None and now - self._picked_at >= PICK_RETRY_S:
                 self._picked_at = now
-                if wanted in moves or self.prefer is None:
-                    out.append(("pick", {"move": wanted if wanted in moves else moves[0]}))
+                out.append(("pick", {"move": choice}))
             return self._walk(out, (0.0, 0.0, 0.0))
+        self._reactions.clear()
         move = self.catalogue[self._target % len(self.catalogue)]
         me, opponent = poses.root(self.seat), poses.root(1 - self.seat)
         goal = placement(move["relation"], move["distance"], opponent)
@@ -164,6 +262,7 @@ class Brain:
         """Kneel out of the attack: two drags ramped to their offsets; let go when it is over."""
         segment_index = {s["name"]: k for k, s in enumerate(self.welcome["skeleton"]["segments"])}
         if not attacked:
+            self._escape_at = None
             if self._escape_started is None:
                 return []
             self._escape_started, self._grabs = None, []
@@ -173,7 +272,10 @@ class Brain:
         heading = poses.root(self.seat)[2]
         c, s = math.cos(heading), math.sin(heading)
         if self._escape_started is None:
-            if progress < self.react_progress:
+            assert self.react_progress is not None  # (set in __post_init__)
+            if self._escape_at is None and progress >= self.react_progress:
+                self._escape_at = now + self.level.reaction(self._reactions.rng)
+            if self._escape_at is None or now < self._escape_at:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
             out = []
@@ -184,7 +286,7 @@ class Brain:
                 out.append(("drag_start", {"drag": k, "segment": segment_index[name], "fraction": fraction,
                                            "target": [float(v) for v in point]}))
             return out
-        ramp = min(1.0, (now - self._escape_started) / ESCAPE_RAMP_S)
+        ramp = self.level.escape_depth * min(1.0, (now - self._escape_started) / ESCAPE_RAMP_S)
         if ramp <= self._ramp_sent:
             return []  # fully down: the drags hold their targets until let go
         self._ramp_sent = ramp
@@ -206,9 +308,14 @@ BOT_KINDS: tuple[BotKind, ...] = get_args(BotKind)
 assert tuple(KINDS) == BOT_KINDS
 
 
-def make_brain(kind: str, seat: int, welcome: dict, react_progress: float = 0.35, prefer: str | None = None) -> Brain:
-    """The brain of a bot ``kind``: idle | attacker | escaper | sparring; ``prefer``: a move to aim for."""
+def make_brain(kind: str, seat: int, welcome: dict, react_progress: float | None = None, prefer: str | None = None,
+               level: str = DEFAULT_LEVEL, seed: int | None = None) -> Brain:
+    """The brain of a bot ``kind`` (idle | attacker | escaper | sparring) at ``level`` (easy | normal |
+    hard); ``prefer``: a move to aim for; ``react_progress``: overrides the level's escape trigger."""
     if kind not in KINDS:
         raise ValueError(f"unknown bot kind {kind!r}; known: {', '.join(KINDS)}")
+    if level not in LEVELS:
+        raise ValueError(f"unknown bot level {level!r}; known: {', '.join(LEVELS)}")
     attack, escape = KINDS[kind]
-    return Brain(seat, welcome, attack=attack, escape=escape, react_progress=react_progress, prefer=prefer)
+    return Brain(seat, welcome, attack=attack, escape=escape, react_progress=react_progress, prefer=prefer,
+                 level=LEVELS[level], seed=seed)

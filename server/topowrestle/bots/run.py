@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 from websockets.exceptions import ConnectionClosed
 
-from topowrestle.bots.brains import Brain, make_brain
+from topowrestle.bots.brains import DEFAULT_LEVEL, Brain, make_brain
 from topowrestle.bots.client import GameClient
 
 
@@ -94,13 +94,14 @@ async def play(client: GameClient, brain: Brain | None, report: BotReport, remat
 
 
 async def run_bot(url: str, match_id: str | None = None, seat: int | None = None, kind: str = "attacker",
-                  name: str = "", token: str | None = None, rematches: int = 0, react_progress: float = 0.35,
+                  name: str = "", token: str | None = None, rematches: int = 0, react_progress: float | None = None,
                   deadline: float | None = None, on_message: Callable[[dict], None] | None = None,
                   until: Callable[[dict], bool] | None = None, alone_timeout: float | None = None,
-                  prefer: str | None = None) -> BotReport:
+                  prefer: str | None = None, level: str = DEFAULT_LEVEL, seed: int | None = None) -> BotReport:
     """Join ``match_id`` in ``seat`` (or resume with ``token``) and play as ``kind`` until the match is
     over (or ``until(message)``, or the monotonic ``deadline``; see ``play``), then leave the seat.
-    ``url``: ``ws://host:port/ws``; ``prefer``: the move an attacking bot aims for (``Brain.prefer``)."""
+    ``url``: ``ws://host:port/ws``; ``prefer``: the move an attacking bot aims for (``Brain.prefer``);
+    ``level``: easy | normal | hard (``brains.LEVELS``); ``seed``: of its reaction times (None: random)."""
     if token is not None:
         client = await GameClient.resume(url, token)
     else:
@@ -108,8 +109,8 @@ async def run_bot(url: str, match_id: str | None = None, seat: int | None = None
             raise ValueError("run_bot needs a match id or a seat token")
         client = await GameClient.join(url, match_id, seat=seat, name=name or f"{kind} bot")
     report = BotReport(client.seat, kind, token=client.token)
-    brain = (make_brain(kind, client.seat, client.welcome, react_progress, prefer) if client.seat is not None
-             else None)
+    brain = (make_brain(kind, client.seat, client.welcome, react_progress, prefer, level, seed)
+             if client.seat is not None else None)
     try:
         return await play(client, brain, report, rematches=rematches, until=until, deadline=deadline,
                           on_message=on_message, alone_timeout=alone_timeout)

@@ -81,7 +81,7 @@ def _cmd_bot(args: argparse.Namespace) -> int:
     try:
         report = asyncio.run(run_bot(ws_url, match_id, seat=args.seat, kind=args.kind, name=args.name or "",
                                      token=args.token, rematches=args.rematches, on_message=_print_event,
-                                     prefer=args.move))
+                                     prefer=args.move, level=args.level))
     except ServerRefused as exc:
         print(f"topowrestle bot: refused: {exc}", file=sys.stderr)
         return 1
@@ -98,7 +98,7 @@ def _cmd_bot(args: argparse.Namespace) -> int:
 
 def register(subparsers) -> None:
     """Add ``topowrestle bot`` (called by ``topowrestle.cli``)."""
-    from topowrestle.bots.brains import BOT_KINDS
+    from topowrestle.bots.brains import BOT_KINDS, BOT_LEVELS, DEFAULT_LEVEL
 
     bot = subparsers.add_parser("bot", help="play one seat of a match with a bot (idle, attacker, escaper, sparring)")
     bot.add_argument("--url", default="http://127.0.0.1:8000", help="the server (default: %(default)s)")
@@ -108,6 +108,8 @@ def register(subparsers) -> None:
                           "started with the same --match ID --create meet there)")
     bot.add_argument("--seat", type=int, choices=(0, 1), help="seat to ask for (default: the first free one)")
     bot.add_argument("--kind", choices=BOT_KINDS, default="attacker", help="behaviour (default: %(default)s)")
+    bot.add_argument("--level", choices=BOT_LEVELS, default=DEFAULT_LEVEL,
+                     help="how humanly it plays: reaction time, misses, escape (default: %(default)s)")
     bot.add_argument("--name", help="display name (default: '<kind> bot')")
     bot.add_argument("--token", help="resume a held seat with its token instead of joining")
     bot.add_argument("--rematches", type=int, default=0, help="rematches to ask for after the match")

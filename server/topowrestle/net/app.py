@@ -30,7 +30,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
 
 from topowrestle import REPO_ROOT, __version__
-from topowrestle.bots.brains import BotKind
+from topowrestle.bots.brains import DEFAULT_LEVEL, BotKind, BotLevel
 from topowrestle.editor.library import MAX_BODY_BYTES
 from topowrestle.match.errors import ErrorCode
 from topowrestle.match.manager import ServerFullError
@@ -52,6 +52,8 @@ class CreateMatch(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # strict: bot_seat "1", true or 1.0 is a 422
     bot: BotKind | None = Field(None, description="put a server-hosted bot of this kind in bot_seat")
     bot_seat: int = Field(1, ge=0, le=1, description="the bot's seat")
+    bot_level: BotLevel = Field(DEFAULT_LEVEL, description="how humanly the bot plays: its reaction time, misses "
+                                                          "and escape (easy, normal, hard)")
     bot_move: str | None = Field(None, max_length=48,
                                  description="the move the bot aims for (one of GET /api/moves, e.g. a hold just "
                                              "made in the posture editor); 422 unknown_move otherwise")
@@ -193,10 +195,10 @@ def create_app(settings: Settings | None = None, server: GameServer | None = Non
             raise HTTPException(503, detail={"code": exc.code.value, "message": exc.message}) from None
         human_seats = (0, 1) if body.bot is None else (1 - body.bot_seat,)
         if body.bot is not None:
-            game.spawn_bot(_ws_url(request), runner.id, body.bot_seat, body.bot, body.bot_move)
+            game.spawn_bot(_ws_url(request), runner.id, body.bot_seat, body.bot, body.bot_move, body.bot_level)
         return {"id": runner.id, "ws": WS_PATH, "links": _links(runner.id, human_seats),
                 "bot": None if body.bot is None else {"kind": body.bot, "seat": body.bot_seat,
-                                                      "move": body.bot_move},
+                                                      "move": body.bot_move, "level": body.bot_level},
                 "status": await runner.status()}
 
     @app.get("/api/matches")

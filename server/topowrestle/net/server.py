@@ -84,9 +84,10 @@ class GameServer:
         return list(logic.moves)
 
     # ------------------------------------------------------------------ bots
-    def spawn_bot(self, ws_url: str, match_id: str, seat: int, kind: str, prefer: str | None = None) -> None:
-        """Run a bot of ``kind`` in ``seat`` of the match, connected over the websocket like any client;
-        ``prefer``: the move it aims for (``Brain.prefer``).
+    def spawn_bot(self, ws_url: str, match_id: str, seat: int, kind: str, prefer: str | None = None,
+                  level: str = "normal") -> None:
+        """Run a bot of ``kind`` at ``level`` (easy | normal | hard) in ``seat`` of the match, connected
+        over the websocket like any client; ``prefer``: the move it aims for (``Brain.prefer``).
 
         Raises ``RuntimeError`` at ``max_bots``."""
         if len(self.bots) >= self.settings.max_bots:
@@ -97,7 +98,7 @@ class GameServer:
             try:
                 # Plays rematches for as long as its human stays; leaves when alone (so the match can go).
                 await run_bot(ws_url, match_id, seat=seat, kind=kind, name=f"{kind} bot", rematches=1000,
-                              alone_timeout=self.settings.empty_match_ttl_s, prefer=prefer)
+                              alone_timeout=self.settings.empty_match_ttl_s, prefer=prefer, level=level)
             except Exception:
                 log.exception("server-hosted %s bot in match %s stopped", kind, match_id)
 
