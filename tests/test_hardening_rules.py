@@ -66,15 +66,15 @@ def test_counter_only_moves_are_never_offered_to_the_attacker_as_switches(logic,
         m.tick()
         if m.state.attack is None:
             break
-        offered |= set(m.state.offers[0])
-        defender |= set(m.state.offers[1])
+        offered |= set(m.state.offered[0])
+        defender |= set(m.state.offered[1])
     assert offered and not offered & counters, offered
     assert defender & counters  # still the defender's: a counter is launched by the one attacked
 
 
 def test_a_counter_only_move_picked_by_the_attacker_is_refused_not_switched(logic):
     m = attacking(logic, "front_headlock")
-    m.run(150, until=lambda s: "double_underhook" in s.offers[1])
+    m.run(150, until=lambda s: "double_underhook" in s.offered[1])
     m.tick((0, Pick("double_underhook")), (0, Pick("arm_drag")))
     assert not m.events("move_switched")
     assert m.state.attack.move == "front_headlock" and m.state.attack.attacker == 0

@@ -205,7 +205,7 @@ def test_against_an_idle_defender_the_attacker_locks_and_scores(logic):
 def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
     m = started(logic)
     launch(m, "front_headlock")  # the kneeling escape bot ducks its head out of the headlock
-    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0)
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0, level="hard")
     protocol = Protocol(FAST, 20, tuple(logic.moves))
     m.run(900, until=lambda s: s.phase is not Phase.ATTACK, each=lambda s: bot_intents(m, {1: escaper}, protocol))
     escape = m.events("escape")
@@ -222,7 +222,7 @@ def test_the_escape_point_follows_the_escape_progress_setting(logic, escape_prog
     m = started(MatchLogic(settings, logic.skeleton, logic.moves, logic.offers))
     launch(m, "front_headlock")
     attack = m.state.attack
-    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0)
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0, level="hard")
     protocol = Protocol(settings, 20, tuple(logic.moves))
     judged = []  # the progress the clock judged, tick by tick
 

@@ -37,7 +37,7 @@ from topowrestle.match import seats
 from topowrestle.match.errors import ErrorCode, IntentError
 from topowrestle.match.intents import DragEnd, DragMove, DragStart, IkMode, Intent, Pick, Ready, Rematch, Walk
 from topowrestle.match.messages import Outgoing
-from topowrestle.match.offers import Offers
+from topowrestle.match.offers import Offers, relative_root
 from topowrestle.match.phases import PhaseMachine, clear_attack
 from topowrestle.match.rules import AttackClock, Verdict
 from topowrestle.match.settings import Settings
@@ -227,6 +227,11 @@ class MatchLogic:
         assert self.offers is not None  # _pick refuses every pick without an FSM
         T = self._T(state, seat)
         state.attack = Attack(seat, move, AttackClock(state.clock), self.offers.start(move, T), counter=counter)
+        # The free phase's offers (or the last attack's counters) are gone: a pick of one later in this
+        # tick (the other seat's, received after this one) is refused, not taken as a counter — the
+        # first pick received wins (protocol.md §6, "Fair picking").
+        state.offered = NOTHING_OFFERED
+        state.shown.forget()
         self.phases.transition(state, Phase.ATTACK)
         self._track(state, state.attack, reset_roles=True)
         out.event(state, "move_started", seat=seat, move=move, counter=counter)
@@ -291,9 +296,10 @@ class MatchLogic:
         if attack is None:
             if state.clock < state.cooldown_until:
                 state.offered, state.node = NOTHING_OFFERED, None
+                state.shown.forget()
             else:
                 free = self.offers.free(self._T(state, 0), state.duel.q(0), state.duel.q(1))
-                state.offered = free.attacks
+                state.offered = (self._shown(state, 0, free.attacks[0]), self._shown(state, 1, free.attacks[1]))
                 state.node = next((n for n, a in zip(free.nodes, free.attacks, strict=True) if a), None)
             self.phases.transition(state, Phase.ENGAGED if any(state.offered) else Phase.FREE)
             state.tangles = []
@@ -311,9 +317,18 @@ class MatchLogic:
             attack.tangles = view.tangles or attack.tangles
             self._track(state, attack)
             offered: list[tuple[str, ...]] = [(), ()]
-            offered[a], offered[d] = view.switches, view.counters
+            counters = state.shown.update(d, view.counters, state.clock, None, self.settings.counter_min_s, 0.0)
+            offered[a], offered[d] = view.switches, counters
             state.offered = (offered[0], offered[1])
             state.tangles = state.duel.tangle_coordinates()
+
+    def _shown(self, state: MatchState, seat: int, located: tuple[str, ...]) -> tuple[str, ...]:
+        """The free-phase attacks ``seat`` is shown: those the FSM locates now, and those shown lately
+        while it stays near their placement (``OfferMemory``; protocol.md §6 "Fair picking")."""
+        settings = self.settings
+        where = relative_root(state.duel.q(seat), state.duel.q(1 - seat))
+        return state.shown.update(seat, located, state.clock, where, settings.offer_min_s, settings.offer_hold_s,
+                                  settings.offer_near_m, settings.offer_near_rad)
 
     def _track(self, state: MatchState, attack: Attack, reset_roles: bool = False) -> None:
         """Make the Duel's attacker track ``attack.tangles`` (the FSM's next targets for the move)."""

@@ -9,8 +9,9 @@ would attack, so seat 1's view of the free phase uses the transpose of seat 0's 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -118,3 +119,58 @@ class Offers:
             return None
         kept = self._fsm.switch(from_move, to_move, T_ad)
         return None if kept is None else tuple(kept)
+
+
+@dataclass
+class Shown:
+    """One offer as a seat has seen it: game-clock seconds it was ``first`` shown and ``last`` located by
+    the FSM, and ``where`` the would-be attacker stood then (``relative_root``; None: not tracked)."""
+
+    first: float
+    last: float
+    where: tuple[float, float, float] | None
+
+
+def relative_root(q_a: np.ndarray, q_d: np.ndarray) -> tuple[float, float, float]:
+    """Where wrestler A's root stands in B's frame: (forward m, left m, heading difference rad in (−π, π]).
+    ``q_*``: generalised coordinates (root x, y, z, heading first)."""
+    dx, dy = float(q_a[0] - q_d[0]), float(q_a[1] - q_d[1])
+    c, s = math.cos(q_d[3]), math.sin(q_d[3])
+    turn = float(q_a[3] - q_d[3])
+    return c * dx + s * dy, -s * dx + c * dy, math.atan2(math.sin(turn), math.cos(turn))
+
+
+@dataclass
+class OfferMemory:
+    """The hysteresis of what each seat is offered (protocol.md §6, "Fair picking").
+
+    An offer the FSM locates is shown at once; it stays shown — and pickable — while it was first shown
+    less than ``min_s`` ago or last located less than ``hold_s`` ago, as long as the would-be attacker
+    stays within ``near_m`` / ``near_rad`` of where it stood when last located (``where`` None: no such
+    condition, e.g. the counters of an attack). So an offer never flickers while the bodies stay near
+    its placement, and every offer is up long enough for a person to read it and press its key.
+    Offers keep the order they were first shown in (a key 1…9 stays on its move)."""
+
+    seats: tuple[dict[str, Shown], dict[str, Shown]] = field(default_factory=lambda: ({}, {}))
+
+    def update(self, seat: int, located: Sequence[str], clock: float, where: tuple[float, float, float] | None,
+               min_s: float, hold_s: float, near_m: float = math.inf, near_rad: float = math.inf) -> tuple[str, ...]:
+        """Record this tick's ``located`` offers for ``seat`` at game time ``clock``; what it is shown."""
+        memo = self.seats[seat]
+        for name in located:
+            memo[name] = Shown(memo[name].first if name in memo else clock, clock, where)
+        for name, shown in list(memo.items()):
+            if shown.last == clock:
+                continue
+            recent = clock - shown.first < min_s - 1e-9 or clock - shown.last < hold_s - 1e-9
+            near = where is None or shown.where is None or (
+                math.hypot(where[0] - shown.where[0], where[1] - shown.where[1]) <= near_m
+                and abs(math.remainder(where[2] - shown.where[2], math.tau)) <= near_rad)
+            if not (recent and near):
+                del memo[name]
+        return tuple(memo)
+
+    def forget(self, seat: int | None = None) -> None:
+        """Nothing shown any more (to ``seat``, or to both)."""
+        for s in (0, 1) if seat is None else (seat,):
+            self.seats[s].clear()

@@ -26,6 +26,7 @@ def clear_attack(state: MatchState) -> None:
     if state.attack is not None:
         state.duel.set_roles(state.attack.attacker, None)
     state.attack, state.offered, state.node, state.tangles = None, NOTHING_OFFERED, None, []
+    state.shown.forget()
 
 
 class PhaseMachine:

@@ -120,6 +120,16 @@ class Settings:
     stall_progress_step: float = _setting(0.02, "a rise of the attack's peak progress smaller than this does not "
                                                 "restart the attack_stall_s clock", 0.0, 1.0)
     escape_cooldown_s: float = _setting(1.0, "after an escape no new attack may start for this long", 0.0, 60.0)
+    offer_min_s: float = _setting(1.0, "an offered attack stays shown at least this long once shown (while "
+                                       "the would-be attacker stays within offer_near_m of its placement)", 0.0, 30.0)
+    offer_hold_s: float = _setting(0.5, "an offered attack the FSM no longer locates stays shown this long (no "
+                                        "flicker while the bodies stay near its placement)", 0.0, 30.0)
+    offer_near_m: float = _setting(0.2, "how far the would-be attacker's root may move (relative to the opponent) "
+                                        "while an offer is held for it", 0.0, 5.0)
+    offer_near_rad: float = _setting(0.6, "how far it may turn (relative to the opponent) while an offer is held",
+                                     0.0, 3.2)
+    counter_min_s: float = _setting(1.2, "a counter offered to the defender stays shown at least this long during "
+                                         "the attack (long enough to read and click)", 0.0, 30.0)
 
     # ---------------------------------------------------------------- posture editor and move library
     user_dir: str = _setting(DEFAULT_USER_DIR, "the user move library: moves/ holds the moves saved by the "

@@ -14,6 +14,7 @@ from topowrestle.control.duel import Duel
 from topowrestle.control.tasks import Tangle
 from topowrestle.match.errors import ErrorCode, IntentError
 from topowrestle.match.messages import Outgoing, error_payload
+from topowrestle.match.offers import OfferMemory
 from topowrestle.match.rules import AttackClock, MatchEnd
 from topowrestle.topology import TopologyCoordinates
 
@@ -101,6 +102,8 @@ class MatchState:
     cooldown_until: float = 0.0
     attack: Attack | None = None
     offered: Offered = NOTHING_OFFERED
+    #: What each seat has been shown, for the offers' hysteresis (``OfferMemory``).
+    shown: OfferMemory = field(default_factory=OfferMemory)
     node: str | None = None
     #: The attack's tracked tangles with their measured coordinates (for the snapshot).
     tangles: list[tuple[Tangle, TopologyCoordinates]] = field(default_factory=list)
