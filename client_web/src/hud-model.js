@@ -133,8 +133,10 @@ export function eventMessage(event, { seat, catalogue, snapshot = {} }) {
       return { banner: { text: 'Wrestle!', sub: '', tone: 'neutral' } };
     case 'move_started': {
       const verb = event.counter ? 'Counter' : 'Attack';
-      if (you(event.seat)) return { banner: { text: `${verb}!`, sub: `you go for the ${move}`, tone: 'good' } };
-      return { banner: { text: `${verb}!`, sub: `${name(event.seat)}: ${move}${seat === null ? '' : ' — drag to escape'}`, tone: 'bad' } };
+      // Whose pick won (the first the server received): said in so many words, the race is the game.
+      if (you(event.seat)) return { banner: { text: `${verb}!`, sub: `your pick won: the ${move}`, tone: 'good' } };
+      if (seat === null || seat === undefined) return { banner: { text: `${verb}!`, sub: `${name(event.seat)}: ${move}`, tone: 'bad' } };
+      return { banner: { text: `${verb}!`, sub: `${name(event.seat)} picked first: ${move} — drag to escape`, tone: 'bad' } };
     }
     case 'move_switched':
       return { toast: `${you(event.seat) ? 'You switch' : `${name(event.seat)} switches`} to ${move}` };
@@ -169,4 +171,17 @@ export function eventMessage(event, { seat, catalogue, snapshot = {} }) {
     default:
       return null;
   }
+}
+
+/** How long after the other player's pick won a refused pick of yours is explained by it (ms). */
+export const LOST_PICK_MS = 2000;
+
+/**
+ * The toast for a refused pick: "too late" when the other player's pick won just before (`lastStart`:
+ * {seat, at} of the latest move_started, `at` and `now` in ms), else null (the generic refusal text).
+ */
+export function lostPickText(error, { seat, snapshot = {}, lastStart = null, now }) {
+  if (error?.code !== 'not_available' || !lastStart || seat === null || seat === undefined) return null;
+  if (lastStart.seat === seat || now - lastStart.at > LOST_PICK_MS) return null;
+  return `Too late: ${playerName(snapshot, lastStart.seat, seat)} picked first.`;
 }

@@ -10,7 +10,7 @@ import { DragController } from './drag.js';
 import { pointAlong } from './geometry.js';
 import { toggleHelp } from './help.js';
 import { Hud } from './hud.js';
-import { eventMessage, hudView } from './hud-model.js';
+import { eventMessage, hudView, lostPickText } from './hud-model.js';
 import { Keyboard } from './keyboard.js';
 import { seatTokens, websocketUrl } from './links.js';
 import { decodeSnapshot, messages } from './protocol.js';
@@ -163,6 +163,7 @@ export class MatchView {
   event(message) {
     if (!this.wrestlers) return; // events before a welcome cannot happen; nothing to show them on
     if (message.kind === 'match_over') this.result = message;
+    if (message.kind === 'move_started') this.lastStart = { seat: message.seat, at: performance.now() };
     if (message.kind === 'match_started') this.result = null;
     if (DRAG_RESETS.has(message.kind)) this.drag?.cancelAll({ silent: true });
     const shown = eventMessage(message, { seat: this.seat, catalogue: this.catalogue, snapshot: this.latest ?? {} });
@@ -171,7 +172,8 @@ export class MatchView {
   }
 
   error(message) {
-    const text = refusalToast(message);
+    const text = lostPickText(message, { seat: this.seat, snapshot: this.latest ?? {}, lastStart: this.lastStart ?? null,
+      now: performance.now() }) ?? refusalToast(message);
     if (text) this.hud.toast(text);
   }
 

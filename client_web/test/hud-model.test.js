@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { clockText, eventMessage, hudView, roleOf, tangleRow } from '../src/hud-model.js';
+import { clockText, eventMessage, hudView, LOST_PICK_MS, lostPickText, roleOf, tangleRow } from '../src/hud-model.js';
 
 const catalogue = new Map([['rear_choke', { name: 'rear_choke', display_name: 'Rear-choke hold' }]]);
 const rules = { lock_progress: 0.9, lock_hold_s: 3, max_rounds: 3 };
@@ -88,7 +88,19 @@ describe('eventMessage', () => {
 
   it('announces an attack on you with what to do', () => {
     expect(eventMessage({ kind: 'move_started', seat: 1, move: 'rear_choke', counter: false }, context).banner.sub)
-      .toBe('Bo: Rear-choke hold — drag to escape');
+      .toBe('Bo picked first: Rear-choke hold — drag to escape');
+    expect(eventMessage({ kind: 'move_started', seat: 0, move: 'rear_choke', counter: false }, context).banner.sub)
+      .toBe('your pick won: the Rear-choke hold');
+  });
+
+  it('explains a refused pick by the other player having picked first, just before', () => {
+    const refused = { code: 'not_available' };
+    const lastStart = { seat: 1, at: 1000 };
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart, now: 1400 })).toBe('Too late: Bo picked first.');
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart, now: 1000 + LOST_PICK_MS + 1 })).toBeNull();
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart: { seat: 0, at: 1000 }, now: 1100 })).toBeNull();
+    expect(lostPickText({ code: 'wrong_phase' }, { seat: 0, snapshot: base, lastStart, now: 1100 })).toBeNull();
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart: null, now: 1100 })).toBeNull();
   });
 
   it('says the result of the match', () => {
