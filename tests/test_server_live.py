@@ -78,9 +78,9 @@ def test_health_moves_skeleton_and_metrics(server):
 
 
 async def test_play_against_a_server_hosted_bot(server):
-    created = server.create_match(bot="idle", bot_seat=1)
+    created = server.create_match(bot="idle", bot_seat=1, bot_level="easy")
     assert list(created["links"]) == ["seat0", "spectate"]
-    assert created["bot"] == {"kind": "idle", "seat": 1, "move": None}
+    assert created["bot"] == {"kind": "idle", "seat": 1, "move": None, "level": "easy"}
     me = await GameClient.join(server.ws_url, created["id"], seat=0)
     try:
         await me.send("ready")
