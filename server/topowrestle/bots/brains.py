@@ -61,7 +61,8 @@ class Level:
     it could pick — it looks again one reaction time later; ``escape_progress``: the attack's progress
     (0..1) at which the defending bot starts its escape, plus one reaction time; ``escape_depth``: the
     fraction of the kneeling drags' offsets it reaches (1: the full escape); ``counters``: whether it
-    picks the counters it is offered while attacked.
+    picks the counters it is offered while attacked; ``walk_share``: the share of the top walking and
+    turning speeds it walks to a placement with.
     """
 
     reaction_s: float
@@ -70,6 +71,7 @@ class Level:
     escape_progress: float
     escape_depth: float
     counters: bool
+    walk_share: float = 0.6
 
     def reaction(self, rng: random.Random) -> float:
         """One reaction time (s), never below 0.3 s: nobody presses a key faster after seeing an icon."""
@@ -77,15 +79,16 @@ class Level:
 
 
 BotLevel = Literal["easy", "normal", "hard"]
-#: The levels (protocol.md §1 ``bot_level``; ``topowrestle bot --level``). ``easy`` is slow, misses one
-#: offer in three, escapes late and only half way and never counters: a new player can win rounds.
+#: The levels (protocol.md §1 ``bot_level``; ``topowrestle bot --level``). ``easy`` is slow to react and
+#: to walk, misses many offers at first glance, escapes late and only half way and never counters: a
+#: new player can win rounds.
 LEVELS: dict[str, Level] = {
-    "easy": Level(reaction_s=0.9, jitter_s=0.3, miss_chance=0.35, escape_progress=0.6, escape_depth=0.5,
-                  counters=False),
+    "easy": Level(reaction_s=1.0, jitter_s=0.3, miss_chance=0.4, escape_progress=0.6, escape_depth=0.5,
+                  counters=False, walk_share=0.35),
     "normal": Level(reaction_s=0.5, jitter_s=0.15, miss_chance=0.1, escape_progress=0.35, escape_depth=1.0,
                     counters=True),
     "hard": Level(reaction_s=0.3, jitter_s=0.0, miss_chance=0.0, escape_progress=0.25, escape_depth=1.0,
-                  counters=True),
+                  counters=True, walk_share=0.75),
 }
 BOT_LEVELS: tuple[BotLevel, ...] = get_args(BotLevel)
 assert tuple(LEVELS) == BOT_LEVELS
@@ -248,8 +251,9 @@ class Brain:
         me, opponent = poses.root(self.seat), poses.root(1 - self.seat)
         goal = placement(move["relation"], move["distance"], opponent)
         limits = self.welcome["limits"]
-        return self._walk(out, walk_toward(me, goal, opponent[:2], 0.6 * limits["max_walk_speed"],
-                                           0.75 * limits["max_turn_rate"]))
+        share = self.level.walk_share
+        return self._walk(out, walk_toward(me, goal, opponent[:2], share * limits["max_walk_speed"],
+                                           min(1.0, share + 0.15) * limits["max_turn_rate"]))
 
     def _walk(self, out: list[Message], walk: tuple[float, float, float]) -> list[Message]:
         if max(abs(a - b) for a, b in zip(walk, self._sent_walk, strict=True)) > WALK_RESEND or (
