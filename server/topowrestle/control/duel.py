@@ -16,6 +16,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton
 from topowrestle.control.context import BodyState, PairState
+from topowrestle.control.geometry import segment_distances
 from topowrestle.control.limits import (
     CapsuleClearance,
     Floor,
@@ -46,6 +47,10 @@ from topowrestle.topology import TopologyCoordinates, topology_coordinates
 #: How fast commanded topology coordinates may move toward a move's goal (per second).
 #: The paper steps the target to (w + Δw, c + Δc, d + Δd) each tick, never jumping (§4.2).
 WRITHE_RATE = 0.35
+#: Walking stops at contact (``Duel._stop_at_contact``): capsule pairs closer than this (m) restrict the
+#: walk, which may close their clearance down to ``WALK_SKIN_M`` (m) but no further.
+WALK_CONTACT_M = 0.15
+WALK_SKIN_M = 0.01
 CENTER_RATE = 0.3
 DENSITY_RATE = 0.6
 
@@ -239,6 +244,7 @@ class Duel:
             heading = body.q[3]
             c, s = math.cos(heading), math.sin(heading)
             velocity = np.array([c * forward - s * left, s * forward + c * left])
+            velocity = self._stop_at_contact(wrestler, velocity)
             target_xy = body.q[:2] + velocity * self.dt
             tasks.append(RootTask(target_xy, heading + turn * self.dt))
             # Feet glide with the root while walking: the anchors follow the commanded displacement.
@@ -254,6 +260,30 @@ class Duel:
                 for tangle, measured in self.tangle_coordinates():
                     tasks.append(WritheTask(tangle, approach(measured, tangle.coordinates, self.dt)))
         return tasks
+
+    def _stop_at_contact(self, wrestler: int, velocity: np.ndarray) -> np.ndarray:
+        """The root's walking velocity (2,) m/s, world xy, without what would walk into the other body.
+
+        Walking stops at contact (it never pushes): for every pair of capsules (one of each body) closer
+        than ``WALK_CONTACT_M``, the part of the velocity along their contact normal that closes the
+        gap is cut so this tick's walk closes at most the clearance left above ``WALK_SKIN_M``. Sliding
+        along the other body stays free. The clearance limit of the QP alone lets a whole-body walk step
+        (linearised) sink in by a centimetre or more; this keeps the root task from asking for it."""
+        mine, other = self.body(wrestler).segments, self.body(1 - wrestler).segments
+        radii = self.skeleton.radii
+        near = segment_distances(mine[:, None, 0], mine[:, None, 1], other[None, :, 0], other[None, :, 1])
+        clearance = near.distance - radii[:, None] - radii[None, :]
+        for i, j in zip(*np.nonzero(clearance < WALK_CONTACT_M), strict=True):
+            normal = near.normal[i, j, :2]  # from the other body toward this one
+            length = float(np.hypot(*normal))
+            if length < 1e-9:
+                continue  # touching axes (no direction): the QP's separation pushes them apart
+            normal = normal / length
+            closing = -float(velocity @ normal) * self.dt  # metres this tick's walk would close the gap by
+            allowed = max(0.0, float(clearance[i, j]) - WALK_SKIN_M)
+            if closing > allowed:
+                velocity = velocity + normal * (closing - allowed) / self.dt
+        return velocity
 
     def tick(self) -> TickReport:
         """Advance one tick: attacker step, then defender step with the attacker's new pose."""
