@@ -10,9 +10,14 @@ import { ReconnectingSocket } from './socket.js';
 
 export { FINAL_CLOSE_CODES };
 
-const PING_INTERVAL_MS = 2000;
-/** Snapshots come 30 times a second; this much silence means the link is dead even if TCP has not noticed. */
-const SILENCE_MS = 6000;
+/** The application heartbeat (shared/protocol.md §3): a ping every PING_INTERVAL_MS, the link checked
+ *  every CHECK_MS. The server answers each ping and sends snapshots 30 times a second, so SILENCE_MS
+ *  without a word means the link is dead even if TCP has not noticed: found within ≤ 2 s. */
+export const PING_INTERVAL_MS = 500;
+export const CHECK_MS = 250;
+export const SILENCE_MS = 1500;
+/** A new connection that has not been welcomed after this long is given up and retried. */
+export const CONNECT_TIMEOUT_MS = 3000;
 
 export class Connection extends ReconnectingSocket {
   /**
@@ -36,11 +41,23 @@ export class Connection extends ReconnectingSocket {
     this.rttMs = null;
     this.lastHeardMs = 0;
     this.pingTimer = null;
+    this.onOnline = () => this.retryNow(); // back online: reconnect now, not when the backoff says
+    globalThis.addEventListener?.('online', this.onOnline);
   }
 
   open() {
     this.welcomed = false;
     super.open();
+    const socket = this.socket;
+    this.later(CONNECT_TIMEOUT_MS, () => {
+      if (socket && this.socket === socket && !this.welcomed) this.giveUp(socket, 'connect timeout');
+    });
+  }
+
+  /** Gives up a socket that went quiet (or never got through), so the reconnect starts now. */
+  giveUp(socket, reason) {
+    this.closed(socket, CloseCode.ABNORMAL, reason);
+    socket?.close(CloseCode.SILENT, 'silent');
   }
 
   opened() {
@@ -59,6 +76,7 @@ export class Connection extends ReconnectingSocket {
       if (message.token) this.token = message.token;
       this.backoff.reset();
       this.lastError = null;
+      this.rttMs = null; // the figure starts afresh: no late pong from before the break counts
       this.startPinging();
       this.onStatus({ state: 'open' });
     } else if (message.type === 'pong') {
@@ -66,7 +84,7 @@ export class Connection extends ReconnectingSocket {
       if (sent !== undefined) {
         this.pingsInFlight.delete(message.id);
         const rtt = this.now() - sent;
-        this.rttMs = this.rttMs === null ? rtt : 0.8 * this.rttMs + 0.2 * rtt; // smoothed for display
+        this.rttMs = this.rttMs === null ? rtt : 0.5 * this.rttMs + 0.5 * rtt; // smoothed a little for display
       }
     } else if (message.type === 'error') {
       this.lastError = message;
@@ -90,21 +108,23 @@ export class Connection extends ReconnectingSocket {
 
   startPinging() {
     this.stopPinging();
+    let lastPing = -Infinity;
     const tick = () => {
       const now = this.now();
       if (now - this.lastHeardMs > SILENCE_MS) {
         // Half-open link: give it up ourselves so the reconnect starts now, not minutes later.
-        const socket = this.socket;
-        this.closed(socket, CloseCode.ABNORMAL, 'silent');
-        socket?.close(CloseCode.SILENT, 'silent');
+        this.giveUp(this.socket, 'silent');
         return;
       }
+      if (now - lastPing < PING_INTERVAL_MS - 1) return;
+      lastPing = now;
       this.pingId = (this.pingId + 1) % 2 ** 31;
       this.pingsInFlight.set(this.pingId, now);
       if (this.pingsInFlight.size > 8) this.pingsInFlight.delete(this.pingsInFlight.keys().next().value);
       this.sendNow(messages.ping(this.pingId));
     };
-    this.pingTimer = setInterval(tick, PING_INTERVAL_MS);
+    tick();
+    this.pingTimer = setInterval(tick, CHECK_MS);
   }
 
   stopPinging() {
@@ -117,5 +137,10 @@ export class Connection extends ReconnectingSocket {
   leave() {
     if (this.welcomed) this.sendNow(messages.leave());
     this.stop();
+  }
+
+  stop() {
+    globalThis.removeEventListener?.('online', this.onOnline);
+    super.stop();
   }
 }

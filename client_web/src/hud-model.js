@@ -76,7 +76,10 @@ function phaseText(snapshot, { seat, other, role, attack, moves }) {
   if (snapshot.paused) {
     const away = [0, 1].find((s) => snapshot.players?.[s]?.forfeit_in !== null && snapshot.players?.[s]?.forfeit_in !== undefined);
     if (away !== undefined) {
-      return `Paused: ${away === seat ? 'you are' : `${name(away)} is`} reconnecting (seat held ${Math.ceil(snapshot.players[away].forfeit_in)} s)`;
+      const held = `seat held ${Math.ceil(snapshot.players[away].forfeit_in)} s`;
+      if (away === seat) return `Paused: you are reconnecting (${held})`;
+      if (seat === null || seat === undefined) return `Paused: ${name(away)} is reconnecting (${held})`;
+      return `Paused: opponent reconnecting — ${name(away)}'s ${held}, the clock is stopped`;
     }
     return 'Paused';
   }

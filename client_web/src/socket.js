@@ -96,6 +96,15 @@ export class ReconnectingSocket {
     });
   }
 
+  /** Retries at once if a retry is pending (the browser is back online): no waiting out the backoff. */
+  retryNow() {
+    if (this.stopped || this.paused || this.socket) return false;
+    for (const id of this.timers) clearTimeout(id);
+    this.timers.clear();
+    this.open();
+    return true;
+  }
+
   /** Sends a message on the open socket; false when there is none. */
   sendNow(message) {
     const socket = this.socket;

@@ -43,7 +43,8 @@ export function canSpectateAfter(code, error) {
 /** Shown while the connection is being retried. */
 export function retryText(delayMs, attempt) {
   const seconds = (delayMs / 1000).toFixed(delayMs < 1000 ? 1 : 0);
-  return `Connection lost. Reconnecting in ${seconds} s (attempt ${attempt})… your seat is held for 30 s.`;
+  const when = attempt > 1 ? ` (next try in ${seconds} s)` : '';
+  return `Reconnecting…${when} The match is paused for both of you; your seat is held for 30 s.`;
 }
 
 /** Game refusals are ordinary (racing the other player); a short toast is enough. */
@@ -56,6 +57,8 @@ export function refusalToast(error) {
     case 'fsm_unavailable': return 'This server has no hold table (FSM) built: attacks are off.';
     case 'rate_limited': return null; // a burst of drags; nothing the player needs to hear about
     case 'unknown_drag': return null; // a drag ended by the server (phase change) while the pointer moved
-    default: return error.message || error.code;
+    case 'join_timeout': return REFUSALS.join_timeout;
+    // Other refusals are the server's wording for developers (protocol.md §7): not for the player.
+    default: return 'The server did not accept that just now.';
   }
 }

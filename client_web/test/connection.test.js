@@ -1,6 +1,6 @@
 import { afterEach, beforeEach, describe, expect, it, vi } from 'vitest';
 import { Backoff } from '../src/backoff.js';
-import { Connection } from '../src/connection.js';
+import { CHECK_MS, CONNECT_TIMEOUT_MS, Connection, SILENCE_MS } from '../src/connection.js';
 import { fakeSockets } from './fake-socket.js';
 
 const welcome = (token) => ({ type: 'welcome', seat: 0, token });
@@ -89,13 +89,33 @@ describe('Connection', () => {
     connection.start();
     sockets.all[0].open();
     sockets.all[0].receive(welcome('T'.repeat(32)));
-    now = 7000; // nothing heard for 7 s
-    vi.advanceTimersByTime(2000);
+    now = SILENCE_MS - 100;
+    vi.advanceTimersByTime(CHECK_MS);
+    expect(statuses.at(-1)).toMatchObject({ state: 'open' }); // not silent for long enough yet
+    now = SILENCE_MS + 1; // nothing heard for 1.5 s: found at the next check, so within 2 s
+    vi.advanceTimersByTime(CHECK_MS);
     expect(statuses.at(-1)).toMatchObject({ state: 'retrying' });
     vi.advanceTimersByTime(100);
     expect(sockets.all).toHaveLength(2);
-    vi.advanceTimersByTime(10_000);
+    vi.advanceTimersByTime(CONNECT_TIMEOUT_MS - 200);
     expect(sockets.all).toHaveLength(2); // one reconnect, not one per close notice
+    vi.advanceTimersByTime(400); // that one never got through: given up and retried
+    expect(sockets.all).toHaveLength(3);
+    connection.stop();
+  });
+
+  it('pings every half second and retries at once when the browser is back online', () => {
+    const connection = make();
+    connection.start();
+    sockets.all[0].open();
+    sockets.all[0].receive(welcome('T'.repeat(32)));
+    vi.advanceTimersByTime(1000);
+    expect(sockets.all[0].sent.filter((m) => m.type === 'ping').length).toBeGreaterThanOrEqual(2);
+    sockets.all[0].close(1006);
+    expect(statuses.at(-1)).toMatchObject({ state: 'retrying' });
+    expect(connection.retryNow()).toBe(true); // what the window's 'online' event does
+    expect(sockets.all).toHaveLength(2);
+    expect(connection.retryNow()).toBe(false); // a socket is already on its way
     connection.stop();
   });
 

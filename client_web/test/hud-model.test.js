@@ -60,7 +60,9 @@ describe('hudView', () => {
 
   it('explains a pause with who is reconnecting and how long the seat is held', () => {
     const paused = { ...base, paused: true, players: [players[0], { ...players[1], forfeit_in: 27.3 }] };
-    expect(hudView(paused, { seat: 0, catalogue, rules }).phase).toBe('Paused: Bo is reconnecting (seat held 28 s)');
+    expect(hudView(paused, { seat: 0, catalogue, rules }).phase)
+      .toBe("Paused: opponent reconnecting — Bo's seat held 28 s, the clock is stopped");
+    expect(hudView(paused, { seat: null, catalogue, rules }).phase).toBe('Paused: Bo is reconnecting (seat held 28 s)');
   });
 
   it('tells a waiting player the opponent has not joined yet', () => {

@@ -75,6 +75,9 @@ class Settings:
     violation_burst: float = _setting(20.0, "protocol violations tolerated in a burst before close 1008", 1.0, 10000.0)
     violation_refill_per_s: float = _setting(1.0, "violations forgiven per second", 0.0, 1000.0)
     input_queue_len: int = _setting(64, "queued intents per seat and tick; more are dropped (counted)", 1, 10000)
+    heartbeat_timeout_s: float = _setting(1.5, "a client that pings (the web client does, every 0.5 s) and then "
+                                                "sends nothing for this long is taken as gone at once: its seat is "
+                                                "held and a running match pauses for both", 0.2, 600.0)
     hello_timeout_s: float = _setting(10.0, "a connection must send join or resume within this time", 0.1, 600.0)
     max_name_chars: int = _setting(24, "longest player display name", 1, 200)
 

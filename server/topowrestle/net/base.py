@@ -276,6 +276,7 @@ class SocketSession:
             return
         self.metrics.messages_in.inc()
         if isinstance(msg, Ping) and self.answers_ping():
+            self.on_ping()
             self.reply({"type": "pong", "id": msg.id, "time": time.monotonic()})
             return
         await self.handle(spec, msg)
@@ -283,6 +284,9 @@ class SocketSession:
     def answers_ping(self) -> bool:
         """Whether a ``ping`` is answered now (the game socket answers only once joined)."""
         return True
+
+    def on_ping(self) -> None:
+        """A ``ping`` arrived and is being answered (the game socket starts its heartbeat check)."""
 
     # ------------------------------------------------------------------ outbound
     def queue(self, data: bytes, kind: str) -> None:

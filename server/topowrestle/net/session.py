@@ -4,7 +4,9 @@ Thin on purpose: the session knows the protocol and the per-client limits, never
 reader, the limits, the violation budget, the writer and the close are ``SocketSession``'s
 (``net.base``). Before join/resume the client gets no slack: any invalid or other message ends the
 connection (4001), and nothing received for ``hello_timeout_s`` ends it too (4000). Once joined,
-intents go to the match's runner; a dropped player's seat is held by the match for a resume.
+intents go to the match's runner; a dropped player's seat is held by the match for a resume. A
+client that has pinged once is on a heartbeat: nothing from it for ``heartbeat_timeout_s`` drops it
+at once (the seat is held, the match pauses for both), without waiting for TCP to notice.
 
 The session sees the server through two narrow interfaces: ``protocol()`` (the decoder in service,
 replaced after an FSM rebuild) and a ``MatchDirectory`` (find a match, remember a seat token).
@@ -54,6 +56,7 @@ class ClientSession(SocketSession):
         self.runner: MatchRunner | None = None
         self.seat: int | None = None
         self.left = False
+        self.heartbeat = False  # the client pings: its silence for heartbeat_timeout_s means it is gone
 
     @property
     def protocol(self) -> Decoder:
@@ -76,13 +79,18 @@ class ClientSession(SocketSession):
 
     def receive_timeout(self) -> tuple[float, Callable[[], None]] | None:
         if self.runner is not None:
-            return None
+            # The application heartbeat (protocol.md §3): a client that pings is expected to go on doing
+            # so; silence means a dead link, found in heartbeat_timeout_s rather than when TCP notices.
+            return (self.settings.heartbeat_timeout_s, lambda: self.drop("silent")) if self.heartbeat else None
         seconds = self.settings.hello_timeout_s
         return seconds, lambda: self.refuse(JoinError(ErrorCode.JOIN_TIMEOUT, f"send join or resume within "
                                                                                f"{seconds:g} s"), None)
 
     def answers_ping(self) -> bool:
         return self.runner is not None
+
+    def on_ping(self) -> None:
+        self.heartbeat = True
 
     def on_violation(self, violation: ProtocolError, ref: str | None) -> None:
         if self.runner is None:
