@@ -16,7 +16,7 @@ export { FINAL_CLOSE_CODES };
 export const PING_INTERVAL_MS = 500;
 export const CHECK_MS = 250;
 export const SILENCE_MS = 1500;
-/** A new connection that has not been welcomed after this long is given up and retried. */
+/** A new connection still not open after this long (e.g. started while offline) is given up and retried. */
 export const CONNECT_TIMEOUT_MS = 3000;
 
 export class Connection extends ReconnectingSocket {
@@ -50,7 +50,9 @@ export class Connection extends ReconnectingSocket {
     super.open();
     const socket = this.socket;
     this.later(CONNECT_TIMEOUT_MS, () => {
-      if (socket && this.socket === socket && !this.welcomed) this.giveUp(socket, 'connect timeout');
+      // Only a socket still opening: once open, the welcome (skeleton, catalogue) may take a while to
+      // arrive on a slow link or a busy server, and giving up then would never let it through.
+      if (socket && this.socket === socket && socket.readyState === 0) this.giveUp(socket, 'connect timeout');
     });
   }
 
