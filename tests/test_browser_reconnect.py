@@ -23,14 +23,28 @@ from browser.harness import (
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 
-def seen_within(condition, timeout: float) -> float:
-    """Seconds until ``condition()`` holds (polled every 50 ms); fails after ``timeout``."""
-    start = time.monotonic()
-    wait_until(condition, timeout, interval=0.05, what="the notice")
-    return time.monotonic() - start
+def watch(tab, selector: str, words: str) -> None:
+    """Record in the page the wall-clock time (ms) at which ``selector``'s text first shows ``words``
+    (a MutationObserver: the page's own moment, not when this test's polling sees it)."""
+    tab.page.evaluate("""([selector, words]) => {
+        window.noticedAt = null;
+        const el = document.querySelector(selector);
+        const check = () => {
+            const shown = !el.hidden && el.textContent.includes(words);
+            if (window.noticedAt === null && shown) window.noticedAt = Date.now();
+        };
+        new MutationObserver(check).observe(el, { attributes: true, childList: true, subtree: true,
+                                                  characterData: true });
+    }""", [selector, words])
 
 
-def test_an_offline_player_is_noticed_on_both_sides_within_two_seconds_and_the_clock_stops(browser, live_server):  # noqa: F811
+def noticed_after(tab, since_ms: float, timeout: float = 10.0) -> float:
+    """Seconds from ``since_ms`` (wall clock) to the watched notice; fails after ``timeout``."""
+    wait_until(lambda: tab.page.evaluate("window.noticedAt") is not None, timeout, what="the notice")
+    return (tab.page.evaluate("window.noticedAt") - since_ms) / 1000
+
+
+def test_an_offline_player_is_noticed_on_both_sides_in_two_seconds_and_the_clock_stops(browser, live_server):  # noqa: F811
     contexts: list = []
     try:
         a, b = new_tab(browser, contexts), new_tab(browser, contexts)
@@ -39,15 +53,16 @@ def test_an_offline_player_is_noticed_on_both_sides_within_two_seconds_and_the_c
         b.page.goto(live_server.base_url + match["links"]["seat1"])
         joined(a)
         joined(b)
+        wait_until(lambda: a.match("m.latest.players[1].taken"), 20, what="both players")
         press(a, "#hud-ready")
         press(b, "#hud-ready")
         wait_until(lambda: b.match("m.latest.phase") == "free", 20, what="round 1")
+        watch(a, "#connection", "Reconnecting")
+        watch(b, "#hud-phase", "opponent reconnecting")
+        went = time.time() * 1000
         contexts[0].set_offline(True)
-        went = time.monotonic()
-        mine = seen_within(lambda: "Reconnecting" in a.text("#connection") and a.page.locator("#connection").is_visible(), 10)
-        theirs = seen_within(lambda: "opponent reconnecting" in b.text("#hud-phase"), max(0.5, 10 - (time.monotonic() - went)))
-        theirs += mine  # both counted from the moment A went offline
-        print(f"offline → own notice {mine:.2f} s, other player's notice ≤ {theirs:.2f} s")
+        mine, theirs = noticed_after(a, went), noticed_after(b, went)
+        print(f"offline → own notice after {mine:.2f} s, the other player's after {theirs:.2f} s")
         assert mine < 4 and theirs < 4  # the heartbeat's 1.5 s (+ checks and the machine's load)
         left = b.match("m.latest.round_left")
         b.page.wait_for_timeout(1500)
@@ -61,7 +76,9 @@ def test_an_offline_player_is_noticed_on_both_sides_within_two_seconds_and_the_c
         figure = time.monotonic() - back
         rtt = a.match("m.connection.rttMs")
         print(f"online → resumed after {resumed:.2f} s, ping figure {rtt:.0f} ms after {figure:.2f} s")
-        assert rtt < 500, "the ping figure is a true one, not a late answer from before the break"
+        # A true figure: measured on the new connection (a late answer to a ping from before the break
+        # would read longer than the time since the return).
+        assert rtt / 1000 < figure, "the ping figure is a late answer from before the break"
         assert a.match("m.latest.round_left") <= left
     finally:
         for context in contexts:
