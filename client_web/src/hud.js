@@ -13,9 +13,9 @@ export class Hud {
   /**
    * Made when the match view opens (its connection notices are needed before any welcome); the move
    * catalogue follows with `setCatalogue`.
-   * @param {{onPick, onReady, onRematch, onIk, onHelp, onLeave}} options
+   * @param {{onPick, onReady, onRematch, onIk, onHelp, onLeave, onCamera}} options
    */
-  constructor({ onPick, onReady, onRematch, onIk, onHelp, onLeave }) {
+  constructor({ onPick, onReady, onRematch, onIk, onHelp, onLeave, onCamera }) {
     this.el = {
       role: $('hud-role'), phase: $('hud-phase'), names: [$('hud-name-0'), $('hud-name-1')], score: $('hud-score'),
       round: $('hud-round'), timer: $('hud-timer'), link: $('hud-link'), ping: $('hud-ping'), tick: $('hud-tick'),
@@ -28,7 +28,7 @@ export class Hud {
     this.timers = {};
     this.handlers = [
       [this.el.ready, onReady], [this.el.rematch, onRematch], [this.el.ik, onIk], [$('hud-help'), onHelp],
-      [$('hud-leave'), onLeave],
+      [$('hud-leave'), onLeave], [$('hud-camera'), onCamera],
     ];
     for (const [button, fn] of this.handlers) button.onclick = fn;
     this.clear();

@@ -33,7 +33,8 @@ export function digitOf(code) {
 export class Keyboard {
   /**
    * @param {{speed?: number, turnRate?: number, onWalk?: (f, l, t) => void, onDigit?: (n) => void,
-   *          onIk?: () => void, onHelp: () => void}} options  a spectator passes only onHelp
+   *          onIk?: () => void, onHelp: () => void, onCamera?: () => void}} options  a spectator
+   *          passes only onHelp and onCamera (C: reset the camera)
    */
   constructor(options) {
     this.options = options;
@@ -62,6 +63,7 @@ export class Keyboard {
     if (digit !== null) this.options.onDigit?.(digit);
     else if (code === 'KeyI') this.options.onIk?.();
     else if (code === 'KeyH' || event.key === '?') this.options.onHelp();
+    else if (code === 'KeyC') this.options.onCamera?.();
   }
 
   up(event) {

@@ -3,7 +3,8 @@
 // intents flow out (drags, walk, picks, IK, ready/rematch). Nothing here simulates: the pose drawn
 // is always the server's, about two snapshot intervals late and interpolated.
 
-import { Mesh, MeshBasicMaterial, RingGeometry } from 'three';
+import { Mesh, MeshBasicMaterial, MeshStandardMaterial, RingGeometry, SphereGeometry } from 'three';
+import { focusPoint, framingDistance, nosePosition } from './camera.js';
 import { CloseCode } from './close-codes.js';
 import { Connection } from './connection.js';
 import { DragController } from './drag.js';
@@ -58,6 +59,7 @@ export class MatchView {
       onIk: () => this.toggleIk(),
       onHelp: toggleHelp,
       onLeave: () => this.leave(),
+      onCamera: () => this.resetCamera(),
     });
     const role = link.spectate ? 'spectator' : 'player';
     this.connection = new Connection({
@@ -116,12 +118,20 @@ export class MatchView {
       new MeshBasicMaterial({ color: FREE_COLORS.yours, transparent: true, opacity: 0.8, depthWrite: false }));
     this.marker.visible = false;
     this.stage.add(this.marker);
+    // A nose on each head: which way a wrestler looks, for players and spectators alike.
+    const names = skeleton.segments.map((s) => s.name);
+    this.noseIndex = { head: names.indexOf('head'), clavicleL: names.indexOf('clavicle_l'), clavicleR: names.indexOf('clavicle_r') };
+    this.headRadius = radii[this.noseIndex.head] ?? 0.1;
+    this.noses = Object.values(this.noseIndex).every((k) => k >= 0)
+      ? [0, 1].map(() => new Mesh(new SphereGeometry(0.045, 16, 10), new MeshStandardMaterial({ color: 0x2b2633, roughness: 0.5 })))
+      : [];
+    this.noses.forEach((n) => this.stage.add(n));
     this.hud.setCatalogue(this.catalogue, this.colors);
     this.hud.hint(this.seat === null
-      ? 'Spectating · drag to orbit · wheel to zoom · H help'
-      : 'Drag your wrestler\'s limbs · W A S D walk · Q E turn · 1–9 pick a move · H help');
+      ? 'Spectating · drag to orbit · wheel to zoom · C reset the camera · H help'
+      : 'Drag your wrestler\'s limbs · W A S D walk · Q E turn · 1–9 pick a move · C camera · H help');
     if (this.seat === null) {
-      this.keyboard = new Keyboard({ onHelp: toggleHelp });
+      this.keyboard = new Keyboard({ onHelp: toggleHelp, onCamera: () => this.resetCamera() });
       return;
     }
     this.drag = new DragController(this.stage, {
@@ -140,6 +150,7 @@ export class MatchView {
       onDigit: (n) => this.hud.moveBar.pickByNumber(n),
       onIk: () => this.toggleIk(),
       onHelp: toggleHelp,
+      onCamera: () => this.resetCamera(),
     });
   }
 
@@ -216,7 +227,13 @@ export class MatchView {
     if (!sample) return;
     sample.poses.forEach((pose, w) => this.wrestlers[w].setPose(pose));
     const [a, b] = [0, 1].map((w) => this.pelvis(this.wrestlers[w].pose));
-    this.stage.follow({ x: (a.x + b.x) / 2, y: (a.y + b.y) / 2 });
+    // A player's camera keeps its own wrestler in view whichever way it walks; a spectator's frames both.
+    const spectator = this.seat === null;
+    this.stage.follow(focusPoint(a, b, this.seat), 0.1, spectator ? framingDistance(Math.hypot(a.x - b.x, a.y - b.y)) : 0);
+    this.noses.forEach((nose, w) => {
+      const p = nosePosition(this.wrestlers[w].pose, this.noseIndex, this.headRadius);
+      nose.position.set(p.x, p.y, p.z);
+    });
     if (this.seat !== null) {
       const mine = this.seat === 0 ? a : b;
       this.marker.position.set(mine.x, mine.y, 0.012);
@@ -242,6 +259,11 @@ export class MatchView {
   /** The root of a wrestler: the start of its first segment (the pelvis, skeleton.json). */
   pelvis(pose) {
     return { x: pose[0], y: pose[1] };
+  }
+
+  /** Back to the starting view: behind your wrestler, facing the opponent (C or the HUD's button). */
+  resetCamera() {
+    if (this.latest) this.frameCamera(this.latest.poses);
   }
 
   frameCamera(poses) {

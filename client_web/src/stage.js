@@ -8,6 +8,7 @@ import {
   SRGBColorSpace, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
+import { MAX_POLAR, MIN_POLAR } from './camera.js';
 
 /** Half the side of the square the server keeps wrestlers and drag targets in (arena_half_extent_m). */
 export const ARENA_HALF_EXTENT = 4.0;
@@ -48,7 +49,8 @@ export class Stage {
     this.controls.enableDamping = true;
     this.controls.minDistance = 1.5;
     this.controls.maxDistance = 14;
-    this.controls.maxPolarAngle = Math.PI * 0.49; // never under the mat
+    this.controls.minPolarAngle = MIN_POLAR; // never straight down (a drag that misses a limb orbits)
+    this.controls.maxPolarAngle = MAX_POLAR; // never under the mat
     this.controls.enablePan = false; // the camera follows the wrestlers instead
     this.controls.update();
 
@@ -97,12 +99,23 @@ export class Stage {
     this.scene.add(object);
   }
 
-  /** Slides the orbit centre (and the camera with it) toward `point`'s x, y: follows the wrestlers. */
-  follow(point, rate = 0.05) {
+  /** Slides the orbit centre (and the camera with it) toward `point`'s x, y: follows the wrestlers.
+   *  `minDistance`: backs the camera off (along its view) until it is at least this far (framing). */
+  follow(point, rate = 0.1, minDistance = 0) {
     const target = this.controls.target;
     const delta = new Vector3(point.x - target.x, point.y - target.y, 0).multiplyScalar(rate);
     target.add(delta);
     this.camera.position.add(delta);
+    const offset = this.camera.position.clone().sub(target);
+    const distance = offset.length();
+    if (distance < minDistance && distance > 1e-6) {
+      this.camera.position.copy(target).addScaledVector(offset, (distance + rate * (minDistance - distance)) / distance);
+    }
+  }
+
+  /** The camera's polar angle (radians from the up axis: 0 looks straight down): for the tests. */
+  polarAngle() {
+    return this.controls.getPolarAngle();
   }
 
   /** Puts the camera behind-and-beside a wrestler standing at `from` and facing `toward`. */
@@ -112,9 +125,15 @@ export class Stage {
     dir.normalize();
     const mid = new Vector3((from.x + toward.x) / 2, (from.y + toward.y) / 2, EYE_HEIGHT);
     const sideways = new Vector3(-dir.y, dir.x, 0);
+    // Without damping for this one update: an orbit still gliding from a drag is used up now, not
+    // after the reset (it would turn the camera away again).
+    const damping = this.controls.enableDamping;
+    this.controls.enableDamping = false;
+    this.controls.update();
     this.controls.target.copy(mid);
     this.camera.position.copy(mid).addScaledVector(dir, -3.4).addScaledVector(sideways, -2.9).setZ(2.4);
     this.controls.update();
+    this.controls.enableDamping = damping;
     this.needsRender = true;
   }
 
