@@ -102,12 +102,22 @@ function phaseText(snapshot, { seat, other, role, attack, moves }) {
       if (role === 'defender') return `${attack?.name} on you: drag your limbs to escape!`;
       return `${name(snapshot.attacker)} attacks: ${attack?.name}`;
     case 'round_over':
-      return 'Round over: next round soon';
+      return `${roundText(snapshot.roundResult, seat, name) ?? 'Round over'} · next round soon`;
     case 'over':
       return resultText(snapshot.result ?? null, seat, name) ?? 'Match over';
     default:
       return snapshot.phase ?? '';
   }
+}
+
+/** Why the last round ended (its `round_over` event): who scored with a lock, or the clock ran out. */
+export function roundText(round, seat, name) {
+  if (!round) return null;
+  if (round.reason === 'timeout' || round.winner === null || round.winner === undefined) {
+    return `Round ${round.round}: time ran out, no point`;
+  }
+  const who = round.winner === seat ? 'you scored' : `${name(round.winner)} scored`;
+  return `Round ${round.round}: ${who} with a lock`;
 }
 
 function resultText(result, seat, name) {
@@ -146,13 +156,18 @@ export function eventMessage(event, { seat, catalogue, snapshot = {} }) {
     case 'lock':
       return { banner: { text: 'Lock!', sub: `${you(event.seat) ? 'you score' : `${name(event.seat)} scores`} with the ${move}`, tone: you(event.seat) ? 'good' : 'bad' } };
     case 'escape':
-      return { banner: { text: 'Escaped!', sub: `${you(event.seat) ? 'you got' : `${name(event.seat)} got`} out of the ${move}`, tone: you(event.seat) ? 'good' : 'bad' } };
+      return { banner: { text: 'Escaped!', sub: `${you(event.seat) ? 'you got' : `${name(event.seat)} got`} out of the ${move}${event.reason === 'stalled' ? ' (held it off)' : ''}`, tone: you(event.seat) ? 'good' : 'bad' } };
     case 'round_over':
       if (event.reason === 'lock') return null; // the lock banner just said it
-      return { banner: { text: 'Time!', sub: `round ${event.round} is a draw`, tone: 'neutral' } };
+      return { banner: { text: 'Time!', sub: `round ${event.round}: time ran out, no point`, tone: 'neutral' } };
     case 'match_over': {
       const text = resultText(event, seat, name) ?? 'Match over';
-      const why = { forfeit: 'the other player left', abandoned: 'both players left' }[event.reason] ?? 'press Rematch for another';
+      const why = {
+        forfeit: event.winner === seat ? 'your opponent left the match (forfeit)' : 'a player left the match (forfeit)',
+        abandoned: 'both players left',
+        points: 'decided by locks · press Rematch for another',
+        rounds: 'after the last round, on points · press Rematch for another',
+      }[event.reason] ?? 'press Rematch for another';
       return { banner: { text, sub: why, tone: event.winner === seat ? 'good' : 'neutral' } };
     }
     case 'player_joined':

@@ -168,12 +168,13 @@ export class MatchView {
     this.paintRoles(snapshot.attacker);
     this.paintHighlights();
     const context = { seat: this.seat, catalogue: this.catalogue, rules: this.welcomeMessage.rules };
-    this.hud.update(hudView({ ...snapshot, result: this.result }, context), { seat: this.seat, attacker: snapshot.attacker });
+    this.hud.update(hudView({ ...snapshot, result: this.result, roundResult: this.roundResult ?? null }, context), { seat: this.seat, attacker: snapshot.attacker });
   }
 
   event(message) {
     if (!this.wrestlers) return; // events before a welcome cannot happen; nothing to show them on
     if (message.kind === 'match_over') this.result = message;
+    if (message.kind === 'round_over') this.roundResult = message;
     if (message.kind === 'move_started') this.lastStart = { seat: message.seat, at: performance.now() };
     if (message.kind === 'match_started') this.result = null;
     if (DRAG_RESETS.has(message.kind)) this.drag?.cancelAll({ silent: true });

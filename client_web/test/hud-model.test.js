@@ -107,7 +107,20 @@ describe('eventMessage', () => {
 
   it('says the result of the match', () => {
     expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'points', score: [2, 1] }, context).banner.text).toBe('You win 2–1!');
-    expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'forfeit', score: [0, 0] }, context).banner.sub).toBe('the other player left');
+    expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'forfeit', score: [0, 0] }, context).banner.sub)
+      .toBe('your opponent left the match (forfeit)');
+    expect(eventMessage({ kind: 'round_over', round: 2, winner: null, reason: 'timeout' }, context).banner.sub)
+      .toBe('round 2: time ran out, no point');
+  });
+
+  it('says why the last round ended while the next one is coming', () => {
+    const over = { ...base, phase: 'round_over' };
+    expect(hudView({ ...over, roundResult: { round: 1, winner: null, reason: 'timeout' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: time ran out, no point · next round soon');
+    expect(hudView({ ...over, roundResult: { round: 1, winner: 1, reason: 'lock' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: Bo scored with a lock · next round soon');
+    expect(hudView({ ...over, roundResult: { round: 1, winner: 0, reason: 'lock' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: you scored with a lock · next round soon');
   });
 
   it('toasts the other player coming and going, but not yourself', () => {

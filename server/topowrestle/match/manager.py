@@ -135,8 +135,8 @@ class MatchManager:
         return runner
 
     def open_matches(self) -> list[dict]:
-        """Summaries of matches with a free seat that are waiting (or over, awaiting a rematch), each with
-        its ``loop`` figures as in ``MatchRunner.status``."""
+        """Summaries of matches with a free seat that are waiting to start (a finished or abandoned match
+        is not listed), each with its ``loop`` figures as in ``MatchRunner.status``."""
         now = time.monotonic()
         summaries = ({**self.logic.summary(r.state, now), "loop": r.stats.summary().as_dict()}
                      for r in self.matches.values() if not r.state.disposed)

@@ -49,7 +49,7 @@ def seat_player(state: MatchState, role: str, seat: int | None, name: str, setti
     seat = free[0] if seat is None else seat
     token = secrets.token_urlsafe(TOKEN_BYTES)
     s = state.seats[seat]
-    s.token_hash, s.name, s.connected, s.away_since = token_hash(token), name or f"player {seat + 1}", True, None
+    s.token_hash, s.name, s.connected, s.away_since = token_hash(token), name or f"Player {seat + 1}", True, None
     state.last_connected = now
     out.event(state, "player_joined", seat=seat, name=s.name)
     return seat, token

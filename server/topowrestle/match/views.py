@@ -74,7 +74,8 @@ class MatchViews:
             "players": [self._player(s, now) for s in state.seats],
             "spectators": state.spectators,
             "result": result_payload(state.result),
-            "open": state.phase in (Phase.WAITING, Phase.OVER) and not all(s.taken for s in state.seats),
+            # Open to a newcomer only before it starts: a finished or abandoned match is not listed.
+            "open": state.phase is Phase.WAITING and not all(s.taken for s in state.seats),
             "tick": state.tick,
         }
 
