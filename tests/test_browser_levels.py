@@ -17,6 +17,7 @@ from browser.harness import (
     press,
     start_server,
     stop_server,
+    wait_until,
 )
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -77,6 +78,9 @@ def test_a_new_player_with_human_timing_wins_a_round_against_the_easy_bot(open_p
         tab.page.goto(server.base_url + match["links"]["seat0"])
         joined(tab)
         press(tab, "#hud-ready")
+        # Pressed before the bot sat down, Ready may not start the match: press again until it does.
+        wait_until(lambda: tab.match("m.latest.phase") != "waiting" or press(tab, "#hud-ready") or False, 30,
+                   interval=1.0, what="the match to start")
         score, reactions = play_as_a_new_player(tab, 240, random.Random())
         assert reactions and min(reactions) >= 0.3, reactions
         assert score[0] >= 1, f"the new player won no round (score {score}, picks after {reactions} s)"
