@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import random
 from dataclasses import dataclass
+from typing import cast
 
 import msgpack
 
@@ -96,7 +97,7 @@ def trial(logic: MatchLogic, level: str, seed: int, passive: bool = False) -> Tr
         if 1 in latest:
             snap = latest[1]
             for type_, fields in brain.on_snapshot(snap, poses(snap, n_seg, len(snap["q"]) // 8)):
-                intents.append((1, protocol.decode(msgpack.packb({"type": type_, **fields}))[1]))
+                intents.append((1, cast(Intent, protocol.decode(msgpack.packb({"type": type_, **fields}))[1])))
         m.tick(*intents)
         if m.state.result is not None:
             break
