@@ -82,7 +82,7 @@ def test_a_new_player_with_human_timing_wins_a_round_against_the_easy_bot(open_p
         wait_until(lambda: tab.match("m.latest.phase") != "waiting" or press(tab, "#hud-ready") or False, 30,
                    interval=1.0, what="the match to start")
         score, reactions = play_as_a_new_player(tab, 240, random.Random())
-        assert reactions and min(reactions) >= 0.3, reactions
+        assert reactions and min(reactions) >= 0.3, (reactions, tab.match("[m.latest.phase, m.latest.round]"))
         assert score[0] >= 1, f"the new player won no round (score {score}, picks after {reactions} s)"
         assert not tab.errors, tab.errors
     finally:

@@ -111,9 +111,14 @@ export class Connection extends ReconnectingSocket {
   startPinging() {
     this.stopPinging();
     let lastPing = -Infinity;
+    let lastCheck = this.now();
     const tick = () => {
       const now = this.now();
-      if (now - this.lastHeardMs > SILENCE_MS) {
+      // A check that comes late means this page was frozen or starved (a busy device, a background
+      // tab): what arrived meanwhile may still be queued, so silence is judged from the next check on.
+      const late = now - lastCheck > 3 * CHECK_MS;
+      lastCheck = now;
+      if (!late && now - this.lastHeardMs > SILENCE_MS) {
         // Half-open link: give it up ourselves so the reconnect starts now, not minutes later.
         this.giveUp(this.socket, 'silent');
         return;
