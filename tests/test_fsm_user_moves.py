@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from topowrestle.body import DEFAULT_SKELETON_PATH, load_skeleton
-from topowrestle.bots.brains import Brain
+from topowrestle.bots.brains import LEVELS, Brain
 from topowrestle.control.moves import MOVES_DIR
 from topowrestle.editor.library import MoveLibrary
 from topowrestle.fsm import FsmError, load_fsm
@@ -85,10 +85,17 @@ def test_a_bot_with_prefer_aims_for_that_move_only():
     assert [m["name"] for m in Brain(0, welcome, prefer="absent").catalogue] == ["rear_choke", "mine"]
     snapshot = {"phase": "engaged", "paused": False, "attacker": None, "clock": 5.0, "moves": ["rear_choke"],
                 "players": [{"taken": True}, {"taken": True}]}
-    assert Brain(0, welcome, prefer="mine").on_snapshot(snapshot, None) == [], "never picks another move"
-    picked = Brain(0, welcome, prefer="mine").on_snapshot({**snapshot, "moves": ["rear_choke", "mine"]}, None)
+    hard = LEVELS["hard"]  # reacts in exactly 0.3 s, never misses: the pick comes one reaction later
+
+    def after_a_reaction(brain: Brain, shown: dict) -> list:
+        assert brain.on_snapshot(shown, None) == [], "no bot picks the instant an offer shows"
+        return brain.on_snapshot({**shown, "clock": shown["clock"] + hard.reaction_s}, None)
+
+    assert after_a_reaction(Brain(0, welcome, prefer="mine", level=hard), snapshot) == [], "never picks another move"
+    both = {**snapshot, "moves": ["rear_choke", "mine"]}
+    picked = after_a_reaction(Brain(0, welcome, prefer="mine", level=hard), both)
     assert picked == [("pick", {"move": "mine"})]
-    assert Brain(0, welcome).on_snapshot(snapshot, None) == [("pick", {"move": "rear_choke"})]
+    assert after_a_reaction(Brain(0, welcome, level=hard), snapshot) == [("pick", {"move": "rear_choke"})]
 
 
 #: From the front, the left arm round the defender's torso: solving it also crosses the attacker's arms
