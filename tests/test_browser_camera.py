@@ -15,6 +15,7 @@ from browser.harness import (
     joined,
     open_page,  # noqa: F401
     press,
+    ready_until_started,
     wait_until,
 )
 
@@ -49,9 +50,7 @@ def test_the_camera_follows_resets_clamps_and_heads_have_noses(fresh_server, ope
     tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
     joined(tab)
     wait_until(lambda: tab.match("m.latest && m.latest.players[1].taken"), 20, what="the bot")
-    press(tab, "#hud-ready")
-    wait_until(lambda: tab.match("m.latest.phase") != "waiting" or press(tab, "#hud-ready") or False, 30,
-               interval=1.0, what="the match to start")
+    ready_until_started(tab)
     wait_until(lambda: tab.match("m.latest.round") == 1 and tab.match("m.latest.phase") == "free", 40,
                what=lambda: f"round 1 ({tab.match('m.latest.phase')})")
     start = polar(tab)

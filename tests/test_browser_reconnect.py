@@ -17,6 +17,7 @@ from browser.harness import (
     live_server,  # noqa: F401
     new_tab,
     press,
+    ready_until_started,
     wait_until,
 )
 
@@ -55,7 +56,8 @@ def test_an_offline_player_is_noticed_on_both_sides_in_two_seconds_and_the_clock
         joined(b)
         wait_until(lambda: a.match("m.latest.players[1].taken"), 20, what="both players")
         press(a, "#hud-ready")
-        press(b, "#hud-ready")
+        ready_until_started(b)
+        ready_until_started(a)
         wait_until(lambda: b.match("m.latest.phase") == "free", 20, what="round 1")
         watch(a, "#connection", "Reconnecting")
         watch(b, "#hud-phase", "opponent reconnecting")

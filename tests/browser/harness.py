@@ -321,6 +321,19 @@ def press(tab, selector: str) -> None:
     tab.page.mouse.click(*box)
 
 
+def ready_until_started(tab, timeout: float = 30) -> None:
+    """Press Ready (again while it shows: a press before the other player sat down may be lost) until
+    the match has left the waiting phase."""
+    def started() -> bool:
+        if tab.match("m.latest && m.latest.phase") not in (None, "waiting"):
+            return True
+        if tab.page.locator("#hud-ready").is_visible():
+            press(tab, "#hud-ready")
+        return False
+
+    wait_until(started, timeout, interval=1.0, what="the match to start")
+
+
 def roots_apart(tab) -> float:
     return tab.match("Math.hypot(m.latest.q[0][0] - m.latest.q[1][0], m.latest.q[0][1] - m.latest.q[1][1])")
 
