@@ -112,13 +112,17 @@ export class Connection extends ReconnectingSocket {
     this.stopPinging();
     let lastPing = -Infinity;
     let lastCheck = this.now();
+    let waived = false;
     const tick = () => {
       const now = this.now();
       // A check that comes late means this page was frozen or starved (a busy device, a background
-      // tab): what arrived meanwhile may still be queued, so silence is judged from the next check on.
+      // tab): what arrived meanwhile may still be queued, so that one check does not judge silence —
+      // the next one does, late or not (a page always starved must still notice a dead link).
       const late = now - lastCheck > 3 * CHECK_MS;
       lastCheck = now;
-      if (!late && now - this.lastHeardMs > SILENCE_MS) {
+      const judge = !late || waived;
+      waived = late && !waived;
+      if (judge && now - this.lastHeardMs > SILENCE_MS) {
         // Half-open link: give it up ourselves so the reconnect starts now, not minutes later.
         this.giveUp(this.socket, 'silent');
         return;
