@@ -4,7 +4,7 @@
 // is always the server's, about two snapshot intervals late and interpolated.
 
 import { Mesh, MeshBasicMaterial, MeshStandardMaterial, RingGeometry, SphereGeometry } from 'three';
-import { focusPoint, framingDistance, nosePosition } from './camera.js';
+import { focusPoint, framingDistance, nosePosition, OPPONENT_SHARE } from './camera.js';
 import { CloseCode } from './close-codes.js';
 import { Connection } from './connection.js';
 import { DragController } from './drag.js';
@@ -270,7 +270,9 @@ export class MatchView {
   frameCamera(poses) {
     this.framed = true;
     const [a, b] = poses.map((p) => this.pelvis(p));
-    if (this.seat === 1) this.stage.lookFrom(b, a);
+    // Centred where the camera then follows (camera.js focusPoint): it does not glide after framing.
+    if (this.seat === 1) this.stage.lookFrom(b, a, OPPONENT_SHARE);
+    else if (this.seat === 0) this.stage.lookFrom(a, b, OPPONENT_SHARE);
     else this.stage.lookFrom(a, b);
   }
 

@@ -118,12 +118,13 @@ export class Stage {
     return this.controls.getPolarAngle();
   }
 
-  /** Puts the camera behind-and-beside a wrestler standing at `from` and facing `toward`. */
-  lookFrom(from, toward) {
+  /** Puts the camera behind-and-beside a wrestler standing at `from` and facing `toward`, looking at the
+   *  point `share` of the way from one to the other (where `follow` then keeps it: no glide after). */
+  lookFrom(from, toward, share = 0.5) {
     const dir = new Vector3(toward.x - from.x, toward.y - from.y, 0);
     if (dir.lengthSq() < 1e-6) dir.set(1, 0, 0);
     dir.normalize();
-    const mid = new Vector3((from.x + toward.x) / 2, (from.y + toward.y) / 2, EYE_HEIGHT);
+    const mid = new Vector3(from.x + share * (toward.x - from.x), from.y + share * (toward.y - from.y), EYE_HEIGHT);
     const sideways = new Vector3(-dir.y, dir.x, 0);
     // Without damping for this one update: an orbit still gliding from a drag is used up now, not
     // after the reset (it would turn the camera away again).
