@@ -76,7 +76,10 @@ function phaseText(snapshot, { seat, other, role, attack, moves }) {
   if (snapshot.paused) {
     const away = [0, 1].find((s) => snapshot.players?.[s]?.forfeit_in !== null && snapshot.players?.[s]?.forfeit_in !== undefined);
     if (away !== undefined) {
-      return `Paused: ${away === seat ? 'you are' : `${name(away)} is`} reconnecting (seat held ${Math.ceil(snapshot.players[away].forfeit_in)} s)`;
+      const held = `seat held ${Math.ceil(snapshot.players[away].forfeit_in)} s`;
+      if (away === seat) return `Paused: you are reconnecting (${held})`;
+      if (seat === null || seat === undefined) return `Paused: ${name(away)} is reconnecting (${held})`;
+      return `Paused: opponent reconnecting — ${name(away)}'s ${held}, the clock is stopped`;
     }
     return 'Paused';
   }
@@ -99,12 +102,22 @@ function phaseText(snapshot, { seat, other, role, attack, moves }) {
       if (role === 'defender') return `${attack?.name} on you: drag your limbs to escape!`;
       return `${name(snapshot.attacker)} attacks: ${attack?.name}`;
     case 'round_over':
-      return 'Round over: next round soon';
+      return `${roundText(snapshot.roundResult, seat, name) ?? 'Round over'} · next round soon`;
     case 'over':
       return resultText(snapshot.result ?? null, seat, name) ?? 'Match over';
     default:
       return snapshot.phase ?? '';
   }
+}
+
+/** Why the last round ended (its `round_over` event): who scored with a lock, or the clock ran out. */
+export function roundText(round, seat, name) {
+  if (!round) return null;
+  if (round.reason === 'timeout' || round.winner === null || round.winner === undefined) {
+    return `Round ${round.round}: time ran out, no point`;
+  }
+  const who = round.winner === seat ? 'you scored' : `${name(round.winner)} scored`;
+  return `Round ${round.round}: ${who} with a lock`;
 }
 
 function resultText(result, seat, name) {
@@ -133,21 +146,28 @@ export function eventMessage(event, { seat, catalogue, snapshot = {} }) {
       return { banner: { text: 'Wrestle!', sub: '', tone: 'neutral' } };
     case 'move_started': {
       const verb = event.counter ? 'Counter' : 'Attack';
-      if (you(event.seat)) return { banner: { text: `${verb}!`, sub: `you go for the ${move}`, tone: 'good' } };
-      return { banner: { text: `${verb}!`, sub: `${name(event.seat)}: ${move}${seat === null ? '' : ' — drag to escape'}`, tone: 'bad' } };
+      // Whose pick won (the first the server received): said in so many words, the race is the game.
+      if (you(event.seat)) return { banner: { text: `${verb}!`, sub: `your pick won: the ${move}`, tone: 'good' } };
+      if (seat === null || seat === undefined) return { banner: { text: `${verb}!`, sub: `${name(event.seat)}: ${move}`, tone: 'bad' } };
+      return { banner: { text: `${verb}!`, sub: `${name(event.seat)} picked first: ${move} — drag to escape`, tone: 'bad' } };
     }
     case 'move_switched':
       return { toast: `${you(event.seat) ? 'You switch' : `${name(event.seat)} switches`} to ${move}` };
     case 'lock':
       return { banner: { text: 'Lock!', sub: `${you(event.seat) ? 'you score' : `${name(event.seat)} scores`} with the ${move}`, tone: you(event.seat) ? 'good' : 'bad' } };
     case 'escape':
-      return { banner: { text: 'Escaped!', sub: `${you(event.seat) ? 'you got' : `${name(event.seat)} got`} out of the ${move}`, tone: you(event.seat) ? 'good' : 'bad' } };
+      return { banner: { text: 'Escaped!', sub: `${you(event.seat) ? 'you got' : `${name(event.seat)} got`} out of the ${move}${event.reason === 'stalled' ? ' (held it off)' : ''}`, tone: you(event.seat) ? 'good' : 'bad' } };
     case 'round_over':
       if (event.reason === 'lock') return null; // the lock banner just said it
-      return { banner: { text: 'Time!', sub: `round ${event.round} is a draw`, tone: 'neutral' } };
+      return { banner: { text: 'Time!', sub: `round ${event.round}: time ran out, no point`, tone: 'neutral' } };
     case 'match_over': {
       const text = resultText(event, seat, name) ?? 'Match over';
-      const why = { forfeit: 'the other player left', abandoned: 'both players left' }[event.reason] ?? 'press Rematch for another';
+      const why = {
+        forfeit: event.winner === seat ? 'your opponent left the match (forfeit)' : 'a player left the match (forfeit)',
+        abandoned: 'both players left',
+        points: 'decided by locks · press Rematch for another',
+        rounds: 'after the last round, on points · press Rematch for another',
+      }[event.reason] ?? 'press Rematch for another';
       return { banner: { text, sub: why, tone: event.winner === seat ? 'good' : 'neutral' } };
     }
     case 'player_joined':
@@ -169,4 +189,17 @@ export function eventMessage(event, { seat, catalogue, snapshot = {} }) {
     default:
       return null;
   }
+}
+
+/** How long after the other player's pick won a refused pick of yours is explained by it (ms). */
+export const LOST_PICK_MS = 2000;
+
+/**
+ * The toast for a refused pick: "too late" when the other player's pick won just before (`lastStart`:
+ * {seat, at} of the latest move_started, `at` and `now` in ms), else null (the generic refusal text).
+ */
+export function lostPickText(error, { seat, snapshot = {}, lastStart = null, now }) {
+  if (error?.code !== 'not_available' || !lastStart || seat === null || seat === undefined) return null;
+  if (lastStart.seat === seat || now - lastStart.at > LOST_PICK_MS) return null;
+  return `Too late: ${playerName(snapshot, lastStart.seat, seat)} picked first.`;
 }
