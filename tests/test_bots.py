@@ -63,7 +63,7 @@ def test_the_escaper_kneels_with_two_ramped_drags_only_when_attacked():
     logic = build_logic(Settings())
     m = HeadlessMatch(logic)
     welcome = m.join().welcome
-    brain = make_brain("escaper", 1, welcome, react_progress=0.3, level="hard")
+    brain = make_brain("escaper", 1, welcome, level="hard")  # kneels from progress 0.25, one reaction later
     segments = np.stack([logic.skeleton.segments(logic.skeleton.neutral())] * 2)
     poses = Poses(segments, np.zeros((2, 42)))
     calm = {"phase": "free", "paused": False, "attacker": None, "progress": None, "clock": 1.0, "moves": []}
@@ -77,6 +77,17 @@ def test_the_escaper_kneels_with_two_ramped_drags_only_when_attacked():
     grab = np.array(starts[0][1]["target"])
     assert np.allclose(np.array(pelvis["target"]) - grab, ESCAPE_DRAGS[0][2], atol=1e-6)  # heading 0: world = body
     assert [t for t, _ in brain.on_snapshot(calm, poses)] == ["drag_end"] * len(ESCAPE_DRAGS)
+
+
+def test_a_scripted_escape_trigger_starts_the_kneel_the_tick_the_attack_reaches_it():
+    logic = build_logic(Settings())
+    brain = make_brain("escaper", 1, HeadlessMatch(logic).join().welcome, react_progress=0.5, level="easy")
+    skeleton = logic.skeleton
+    poses = Poses(np.stack([skeleton.segments(skeleton.neutral())] * 2), np.zeros((2, 42)))
+    attacked = {"phase": "attack", "paused": False, "attacker": 0, "progress": 0.45, "clock": 1.0, "moves": []}
+    assert brain.on_snapshot(attacked, poses) == []  # short of its trigger (easy's own is 0.6)
+    starts = brain.on_snapshot({**attacked, "progress": 0.5, "clock": 1.02}, poses)
+    assert [t for t, _ in starts] == ["drag_start"] * len(ESCAPE_DRAGS)
 
 
 def first_pick_delay(level: str, seed: int, shown_at: float = 2.0, moves=("rear_choke",)) -> float:

@@ -176,7 +176,9 @@ class Brain:
     welcome: dict
     attack: bool = True
     escape: bool = False
-    react_progress: float | None = None  # the escape starts this far into an attack (None: the level's)
+    #: A scripted escape trigger (tests, tools): the escape starts the tick the attack is this far, with no
+    #: reaction time. None (every hosted bot): the level's ``escape_progress`` plus one reaction time.
+    react_progress: float | None = None
     prefer: str | None = None  # aim for this move only (when the catalogue has it)
     level: Level = LEVELS[DEFAULT_LEVEL]
     seed: int | None = None  # of the reaction times' random draws (None: unpredictable, as a person)
@@ -194,8 +196,6 @@ class Brain:
     def __post_init__(self) -> None:
         rng = random.Random(self.seed)
         self._reactions, self._counters = Reactions(self.level, rng), Reactions(self.level, rng)
-        if self.react_progress is None:
-            self.react_progress = self.level.escape_progress
 
     @property
     def catalogue(self) -> list[dict]:
@@ -237,17 +237,18 @@ class Brain:
         self._counters.clear()
         if not self.attack:
             return out
-        moves = snapshot["moves"]
+        move = self.catalogue[self._target % len(self.catalogue)]
+        wanted = move["name"]
+        # Offers it would never pick (``prefer`` another move) do not stop it on its way to its placement.
+        moves = [m for m in snapshot["moves"] if self.prefer is None or m == wanted]
         if moves:
             noticed = self._reactions.ready(moves, now)
-            wanted = self.catalogue[self._target % len(self.catalogue)]["name"]
             choice = wanted if wanted in noticed else (noticed[0] if noticed and self.prefer is None else None)
             if choice is not None and now - self._picked_at >= PICK_RETRY_S:
                 self._picked_at = now
                 out.append(("pick", {"move": choice}))
             return self._walk(out, (0.0, 0.0, 0.0))
         self._reactions.clear()
-        move = self.catalogue[self._target % len(self.catalogue)]
         me, opponent = poses.root(self.seat), poses.root(1 - self.seat)
         goal = placement(move["relation"], move["distance"], opponent)
         limits = self.welcome["limits"]
@@ -276,9 +277,10 @@ class Brain:
         heading = poses.root(self.seat)[2]
         c, s = math.cos(heading), math.sin(heading)
         if self._escape_started is None:
-            assert self.react_progress is not None  # (set in __post_init__)
-            if self._escape_at is None and progress >= self.react_progress:
-                self._escape_at = now + self.level.reaction(self._reactions.rng)
+            human = self.react_progress is None
+            trigger = self.level.escape_progress if self.react_progress is None else self.react_progress
+            if self._escape_at is None and progress >= trigger:
+                self._escape_at = now + (self.level.reaction(self._reactions.rng) if human else 0.0)
             if self._escape_at is None or now < self._escape_at:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
@@ -315,7 +317,8 @@ assert tuple(KINDS) == BOT_KINDS
 def make_brain(kind: str, seat: int, welcome: dict, react_progress: float | None = None, prefer: str | None = None,
                level: str = DEFAULT_LEVEL, seed: int | None = None) -> Brain:
     """The brain of a bot ``kind`` (idle | attacker | escaper | sparring) at ``level`` (easy | normal |
-    hard); ``prefer``: a move to aim for; ``react_progress``: overrides the level's escape trigger."""
+    hard); ``prefer``: a move to aim for; ``react_progress``: a scripted escape trigger replacing the level's
+    (the escape starts as soon as the attack is that far, without a reaction time)."""
     if kind not in KINDS:
         raise ValueError(f"unknown bot kind {kind!r}; known: {', '.join(KINDS)}")
     if level not in LEVELS:

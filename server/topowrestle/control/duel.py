@@ -74,6 +74,13 @@ def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float)
     )
 
 
+def _turned(points: np.ndarray, center: np.ndarray, angle: float) -> np.ndarray:
+    """``points`` (..., 2) world xy metres rotated by ``angle`` rad (counter-clockwise) about ``center`` (2,)."""
+    c, s = math.cos(angle), math.sin(angle)
+    rel = points - center
+    return center + np.stack([c * rel[..., 0] - s * rel[..., 1], s * rel[..., 0] + c * rel[..., 1]], axis=-1)
+
+
 @dataclass
 class Drag:
     """A player's drag: a point at ``fraction`` along ``segment`` pulled toward ``target`` (world, m)."""
@@ -267,8 +274,10 @@ class Duel:
             velocity = self._stop_at_contact(wrestler, velocity)
             target_xy = body.q[:2] + velocity * self.dt
             tasks.append(RootTask(target_xy, heading + turn * self.dt))
-            # Feet glide with the root while walking: the anchors follow the commanded displacement.
-            w.foot_anchors[..., :2] += velocity * self.dt
+            # Feet glide with the root while walking: the anchors follow the commanded displacement and
+            # turn with it about the root. Anchors that only slid would leave a turn in the twisted legs,
+            # which unwind it as soon as the turn stops (a wrestler could never face a new way).
+            w.foot_anchors[..., :2] = _turned(w.foot_anchors[..., :2], body.q[:2], turn * self.dt) + velocity * self.dt
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
         tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
         for drag in w.drags.values():
