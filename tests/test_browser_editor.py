@@ -20,7 +20,7 @@ from browser.harness import (
     browser,  # noqa: F401 — fixtures are found by name in this module
     joined,
     open_page,  # noqa: F401
-    press,
+    ready_until_started,
     screenshot,
     wait_until,
 )
@@ -141,7 +141,7 @@ def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_m
         # "Play it against a bot": a new match whose bot tries the new hold on the player.
         tab.page.locator("#ed-message button").click()  # (scrolled into view in the editor's panel)
         joined(tab)
-        press(tab, "#hud-ready")
+        ready_until_started(tab)  # (pressed again while it shows, as a person would)
         wait_until(lambda: tab.match("m.latest.phase === 'attack' && m.latest.attacker === 1 && m.latest.move"),
                    60, what=lambda: f"the bot to attack: {tab.match('[m.latest.phase, m.latest.move]')}")
         assert tab.match("m.latest.move") == NAME

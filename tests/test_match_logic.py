@@ -289,6 +289,19 @@ def test_a_dropped_player_pauses_the_round_and_resumes_where_it_was(logic):
     assert snap["paused"] and 0 < snap["players"][1]["forfeit_in"] <= FAST.seat_hold_s - 10
 
 
+def test_both_ready_while_one_was_away_starts_the_match_on_its_return(match):
+    # A page whose link drops for a moment in the waiting room (the heartbeat notices within 1.5 s):
+    # the other's Ready comes meanwhile; the match starts once it is back, nobody presses Ready again.
+    a, _ = match.join(), match.join()
+    match.tick((0, Ready()))
+    match.drop(0)
+    match.tick((1, Ready()))
+    assert match.state.phase is Phase.WAITING  # not without seat 0
+    match.reconnect(a.token)
+    match.tick()
+    assert match.state.phase is Phase.COUNTDOWN and match.events("match_started")
+
+
 def test_resume_within_the_hold_continues_the_attack(logic):
     m = HeadlessMatch(logic)
     _, b = m.start()

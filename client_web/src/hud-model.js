@@ -65,6 +65,19 @@ export function hudView(snapshot, { seat, catalogue, rules }) {
   };
 }
 
+/**
+ * The controls line under the HUD, for the device in hand: keys on a keyboard, the stick and taps on
+ * a touch screen (no W A S D or 1–9 where there are no keys). `spectator`: watching, not playing.
+ */
+export function controlsHint({ spectator, touch }) {
+  if (spectator) {
+    return touch ? 'Spectating · drag to orbit · pinch to zoom · ⟲ reset the camera · ? help'
+      : 'Spectating · drag to orbit · wheel to zoom · C reset the camera · H help';
+  }
+  return touch ? 'Drag your wrestler\'s limbs · stick: walk and turn · tap a move to pick it · ⟲ camera · ? help'
+    : 'Drag your wrestler\'s limbs · W A S D walk · Q E turn · 1–9 pick a move · C camera · H help';
+}
+
 /** One active tangle as the HUD lists it: which chains, and the writhe now against its target. */
 export function tangleRow(tangle) {
   const label = `${chainText(tangle.attacker_chain)} → ${chainText(tangle.defender_chain)}`;

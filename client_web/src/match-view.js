@@ -11,7 +11,7 @@ import { DragController } from './drag.js';
 import { pointAlong } from './geometry.js';
 import { toggleHelp } from './help.js';
 import { Hud } from './hud.js';
-import { eventMessage, hudView, lostPickText } from './hud-model.js';
+import { controlsHint, eventMessage, hudView, lostPickText } from './hud-model.js';
 import { Keyboard } from './keyboard.js';
 import { matchStatus } from './api.js';
 import { matchSocketUrl, seatTokens } from './links.js';
@@ -19,6 +19,7 @@ import { decodeSnapshot, messages } from './protocol.js';
 import { RateMeter } from './rates.js';
 import { ServerClock, SnapshotBuffer } from './snapshot-buffer.js';
 import { Stage } from './stage.js';
+import { Stick, touchFirst } from './stick.js';
 import { canSpectateAfter, closeText, refusalToast, retryText } from './texts.js';
 import { WrestlerMesh } from './wrestler-mesh.js';
 
@@ -42,6 +43,9 @@ export class MatchView {
     Object.assign(this, { link, exit, navigate });
     this.root = document.getElementById('match');
     this.root.hidden = false;
+    // A finger-first device gets the thumb stick, tap-sized icons and touch hints (stick.js, styles.css).
+    this.touch = touchFirst();
+    document.body.classList.toggle('touch', this.touch);
     this.stage = new Stage(document.getElementById('viewport'));
     this.buffer = new SnapshotBuffer();
     this.clock = new ServerClock();
@@ -148,9 +152,7 @@ export class MatchView {
       : [];
     this.noses.forEach((n) => this.stage.add(n));
     this.hud.setCatalogue(this.catalogue, this.colors);
-    this.hud.hint(this.seat === null
-      ? 'Spectating · drag to orbit · wheel to zoom · C reset the camera · H help'
-      : 'Drag your wrestler\'s limbs · W A S D walk · Q E turn · 1–9 pick a move · C camera · H help');
+    this.hud.hint(controlsHint({ spectator: this.seat === null, touch: this.touch }));
     if (this.seat === null) {
       this.keyboard = new Keyboard({ onHelp: toggleHelp, onCamera: () => this.resetCamera() });
       return;
@@ -164,10 +166,12 @@ export class MatchView {
       onEnd: (drag) => this.send(messages.dragEnd(drag)),
       onHover: () => this.paintHighlights(),
     });
+    const walking = { speed: 0.8 * limits.max_walk_speed, turnRate: 0.6 * limits.max_turn_rate };
+    const onWalk = (f, l, t) => this.send(messages.walk(f, l, t));
+    if (this.touch) this.stick = new Stick(document.getElementById('stick'), { ...walking, onWalk });
     this.keyboard = new Keyboard({
-      speed: 0.8 * limits.max_walk_speed,
-      turnRate: 0.6 * limits.max_turn_rate,
-      onWalk: (f, l, t) => this.send(messages.walk(f, l, t)),
+      ...walking,
+      onWalk,
       onDigit: (n) => this.hud.moveBar.pickByNumber(n),
       onIk: () => this.toggleIk(),
       onHelp: toggleHelp,
@@ -216,6 +220,7 @@ export class MatchView {
     } else if (status.state === 'retrying') {
       this.drag?.cancelAll({ silent: true }); // the server ends a dropped seat's drags itself
       this.keyboard?.releaseAll();
+      this.stick?.releaseAll();
       this.hud.connection(retryText(status.delayMs, status.attempt), [{ label: 'Back to the lobby', onClick: () => this.leave() }]);
     } else if (status.state === 'closed') {
       this.closed(status);
@@ -337,6 +342,7 @@ export class MatchView {
     this.connection.stop();
     this.drag?.dispose();
     this.keyboard?.dispose();
+    this.stick?.dispose();
     this.hud.dispose();
     this.wrestlers?.forEach((w) => w.dispose());
     this.stage.dispose();

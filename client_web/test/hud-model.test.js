@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { clockText, eventMessage, hudView, LOST_PICK_MS, lostPickText, roleOf, tangleRow } from '../src/hud-model.js';
+import { clockText, controlsHint, eventMessage, hudView, LOST_PICK_MS, lostPickText, roleOf, tangleRow } from '../src/hud-model.js';
 
 const catalogue = new Map([['rear_choke', { name: 'rear_choke', display_name: 'Rear-choke hold' }]]);
 const rules = { lock_progress: 0.9, lock_hold_s: 3, max_rounds: 3 };
@@ -133,5 +133,19 @@ describe('eventMessage', () => {
     expect(eventMessage({ kind: 'round_over', reason: 'lock', round: 1 }, context)).toBeNull();
     expect(eventMessage({ kind: 'round_over', reason: 'timeout', round: 1 }, context).banner.text).toBe('Time!');
     expect(eventMessage({ kind: 'something_new' }, context)).toBeNull();
+  });
+});
+
+describe('controlsHint', () => {
+  it('names keys on a keyboard and the stick and taps on a touch screen', () => {
+    const keys = controlsHint({ spectator: false, touch: false });
+    expect(keys).toContain('W A S D');
+    expect(keys).toContain('1–9');
+    const touch = controlsHint({ spectator: false, touch: true });
+    expect(touch).toContain('stick');
+    expect(touch).toContain('tap');
+    for (const key of ['W A S D', 'Q E', '1–9', ' H ', ' C ']) expect(touch).not.toContain(key);
+    expect(controlsHint({ spectator: true, touch: true })).not.toMatch(/wheel|\bC\b|\bH\b/);
+    expect(controlsHint({ spectator: true, touch: false })).toContain('wheel');
   });
 });

@@ -104,8 +104,9 @@ class Page:
 
 
 def new_tab(browser, contexts: list, **context_options) -> Page:
-    """A fresh tab in its own browser context (own storage, like another player's browser)."""
-    context = browser.new_context(viewport=VIEWPORT, **context_options)
+    """A fresh tab in its own browser context (own storage, like another player's browser);
+    ``context_options`` go to Playwright's ``new_context`` (e.g. a phone's viewport and touch)."""
+    context = browser.new_context(**{"viewport": VIEWPORT, **context_options})
     contexts.append(context)
     tab = Page(context.new_page())
     tab.page.set_default_timeout(30_000)

@@ -103,6 +103,11 @@ class MatchLogic:
         """Resume the seat ``token`` holds; the round continues where it paused. Raises BAD_TOKEN."""
         out = TickOutput()
         seat = seats.resume(state, token, now, out)
+        # Both agreed while this one was away (a dropped link in the waiting room): start now it is back.
+        if state.phase is Phase.WAITING:
+            self._start_once_all(state, lambda s: s.ready, out)
+        elif state.phase is Phase.OVER:
+            self._start_once_all(state, lambda s: s.rematch, out)
         return JoinResult(seat, None, self.welcome(state, seat, None, now), out.messages)
 
     def drop(self, state: MatchState, seat: int | None, now: float) -> list[Outgoing]:
