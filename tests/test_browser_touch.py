@@ -86,6 +86,10 @@ def hold_stick(tab, cdp, steer, until, timeout: float = 8.0) -> None:
     def look() -> bool:
         if until():
             return True
+        if looks[0] > 3 and tab.match("m.connection.welcomed && m.stick.pointer === null"):
+            # The stick let go (a starved page's link dropped and came back): touch it again, as a person would.
+            cdp.send("Input.dispatchTouchEvent", {"type": "touchEnd", "touchPoints": []})
+            cdp.send("Input.dispatchTouchEvent", {"type": "touchStart", "touchPoints": [{"x": x0, "y": y0}]})
         dx, dy = steer()
         looks[0] += 1  # a thumb is never quite still: a move of half a pixel each look (none is a no-op)
         x, y = x0 + dx * radius + 0.5 * (looks[0] % 2), y0 + dy * radius
@@ -133,21 +137,20 @@ def test_a_phone_walks_and_turns_with_the_stick_and_taps_a_move_to_pick_it(fresh
     cdp = tab.page.context.new_cdp_session(tab.page)
 
     x, y, heading = me(tab)
-    hold_stick(tab, cdp, lambda: (1.0, 0.0), lambda: me(tab)[2] < heading - 0.3)  # right: turns clockwise
+    hold_stick(tab, cdp, lambda: (1.0, 0.0), lambda: me(tab)[2] < heading - 0.3, 15)  # right: turns clockwise
     right = me(tab)[2]
     assert right < heading - 0.25, f"heading {heading:.2f} → {right:.2f} rad"
     tab.page.wait_for_timeout(600)
     assert abs(me(tab)[2] - right) < 0.1, "the turn stays made once the thumb is off"
-    hold_stick(tab, cdp, lambda: (-1.0, 0.0), lambda: me(tab)[2] > right + 0.2)  # left: turns back
+    hold_stick(tab, cdp, lambda: (-1.0, 0.0), lambda: me(tab)[2] > right + 0.2, 15)  # left: turns back
     assert any(t < 0 for _, _, t in walks(tab)) and any(t > 0 for _, _, t in walks(tab))
 
-    # Up walks (down backs off when too close); the thumb leans toward the bot as a person steers, and
+    # Up walks; the thumb leans toward the bot as a person steers, and
     # lets go once a hold is offered — or tries again, on a loaded machine the stop may come late.
     for _ in range(4):
         if offered(tab):
             break
-        ahead = -1.0 if distance(tab) > 0.6 else 1.0
-        hold_stick(tab, cdp, lambda a=ahead: (max(-0.8, min(0.8, -1.5 * bearing(tab))), a), lambda: offered(tab), 15)
+        hold_stick(tab, cdp, lambda: (max(-0.8, min(0.8, -1.5 * bearing(tab))), -1.0), lambda: offered(tab), 15)
     x1, y1, _ = me(tab)
     assert math.hypot(x1 - x, y1 - y) > 0.3, f"the stick walked the wrestler only {math.hypot(x1 - x, y1 - y):.2f} m"
     assert any(f > 0 for f, _, _ in walks(tab)), walks(tab)
@@ -176,8 +179,13 @@ def test_the_desktop_hud_keeps_off_the_legs_and_no_panels_overlap(fresh_server, 
     tab = start_against_an_idle_bot(fresh_server, open_page, DESKTOP)
     assert not tab.page.locator("#stick").is_visible(), "no stick with a mouse"
     assert "W A S D" in tab.text("#hud-hint")
-    tab.page.keyboard.down("w")
-    wait_until(lambda: offered(tab), 20, what=lambda: f"an offer ({tab.match('[m.latest.phase, m.latest.moves]')})")
+    def walking_in() -> bool:
+        if not tab.match("m.keyboard.held.size"):  # (keys are let go when a starved page's link drops)
+            tab.page.keyboard.up("w")
+            tab.page.keyboard.down("w")
+        return offered(tab)
+
+    wait_until(walking_in, 30, interval=0.2, what=lambda: f"an offer ({tab.match('[m.latest.phase, m.latest.moves]')})")
     tab.page.keyboard.up("w")
     assert_no_overlap(tab, DESKTOP["viewport"])
     tab.page.keyboard.press("1")
