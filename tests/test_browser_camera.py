@@ -12,10 +12,9 @@ from browser.harness import (
     VIEWPORT,
     browser,  # noqa: F401 — fixtures are found by name in this module
     fresh_server,  # noqa: F401
-    joined,
     open_page,  # noqa: F401
     press,
-    ready_until_started,
+    round_one_against_an_idle_bot,
     wait_until,
 )
 
@@ -45,14 +44,7 @@ def orbit(tab, dy: float) -> None:
 
 
 def test_the_camera_follows_resets_clamps_and_heads_have_noses(fresh_server, open_page):  # noqa: F811
-    match = fresh_server.create_match(bot="idle", bot_seat=1)
-    tab = open_page()
-    tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
-    joined(tab)
-    wait_until(lambda: tab.match("m.latest && m.latest.players[1].taken"), 20, what="the bot")
-    ready_until_started(tab)
-    wait_until(lambda: tab.match("m.latest.round") == 1 and tab.match("m.latest.phase") == "free", 40,
-               what=lambda: f"round 1 ({tab.match('m.latest.phase')})")
+    tab = round_one_against_an_idle_bot(fresh_server, open_page)
     start = polar(tab)
     for key in ("s", "a"):  # backwards for 3 s, then sideways for 2 s: the wrestler stays in view
         tab.page.keyboard.down(key)

@@ -14,9 +14,8 @@ import pytest
 from browser.harness import (
     browser,  # noqa: F401 — fixtures are found by name in this module
     fresh_server,  # noqa: F401
-    joined,
     open_page,  # noqa: F401
-    ready_until_started,
+    round_one_against_an_idle_bot,
     screenshot,
     segment_index,
     wait_until,
@@ -55,18 +54,6 @@ def assert_no_overlap(tab, size: dict) -> dict:
             overlap = min(r1, r2) - max(l1, l2), min(b1, b2) - max(t1, t2)
             assert min(overlap) <= 0.5, f"{a} {shown[a]} overlaps {b} {shown[b]}"
     return shown
-
-
-def start_against_an_idle_bot(fresh_server, open_page, options: dict):  # noqa: F811
-    match = fresh_server.create_match(bot="idle", bot_seat=1)
-    tab = open_page(**options)
-    tab.page.goto(fresh_server.base_url + match["links"]["seat0"])
-    joined(tab)
-    wait_until(lambda: tab.match("m.latest && m.latest.players[1].taken"), 20, what="the bot")
-    ready_until_started(tab)
-    wait_until(lambda: tab.match("m.latest.round") == 1 and tab.match("m.latest.phase") == "free", 40,
-               what=lambda: f"round 1 ({tab.match('m.latest.phase')})")
-    return tab
 
 
 def me(tab) -> tuple[float, float, float]:
@@ -128,7 +115,7 @@ def walks(tab) -> list[tuple[float, float, float]]:
 
 
 def test_a_phone_walks_and_turns_with_the_stick_and_taps_a_move_to_pick_it(fresh_server, open_page):  # noqa: F811
-    tab = start_against_an_idle_bot(fresh_server, open_page, PHONE)
+    tab = round_one_against_an_idle_bot(fresh_server, open_page, **PHONE)
     assert tab.page.evaluate("innerWidth") == 390, "the page is laid out for the phone's width"
     assert tab.page.locator("#stick").is_visible(), "a touch screen gets the stick"
     hint = tab.text("#hud-hint")
@@ -176,7 +163,7 @@ def test_a_phone_walks_and_turns_with_the_stick_and_taps_a_move_to_pick_it(fresh
 
 
 def test_the_desktop_hud_keeps_off_the_legs_and_no_panels_overlap(fresh_server, open_page):  # noqa: F811
-    tab = start_against_an_idle_bot(fresh_server, open_page, DESKTOP)
+    tab = round_one_against_an_idle_bot(fresh_server, open_page, **DESKTOP)
     assert not tab.page.locator("#stick").is_visible(), "no stick with a mouse"
     assert "W A S D" in tab.text("#hud-hint")
     def walking_in() -> bool:

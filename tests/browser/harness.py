@@ -335,6 +335,20 @@ def ready_until_started(tab, timeout: float = 30) -> None:
     wait_until(started, timeout, interval=1.0, what="the match to start")
 
 
+def round_one_against_an_idle_bot(server: LiveServer, open_page: Callable[..., Page], **options) -> Page:
+    """A new tab (``options`` for its browser context) in seat 0 of a new match against the idle bot,
+    Ready pressed, once round 1 is in free play."""
+    match = server.create_match(bot="idle", bot_seat=1)
+    tab = open_page(**options)
+    tab.page.goto(server.base_url + match["links"]["seat0"])
+    joined(tab)
+    wait_until(lambda: tab.match("m.latest && m.latest.players[1].taken"), 20, what="the bot")
+    ready_until_started(tab)
+    wait_until(lambda: tab.match("m.latest.round") == 1 and tab.match("m.latest.phase") == "free", 40,
+               what=lambda: f"round 1 ({tab.match('m.latest.phase')})")
+    return tab
+
+
 def roots_apart(tab) -> float:
     return tab.match("Math.hypot(m.latest.q[0][0] - m.latest.q[1][0], m.latest.q[0][1] - m.latest.q[1][1])")
 
