@@ -11,6 +11,7 @@ import pytest
 
 from topowrestle.body import DEFAULT_SKELETON_PATH, load_skeleton
 from topowrestle.bots.brains import LEVELS, Brain
+from topowrestle.bots.client import Poses
 from topowrestle.control.moves import MOVES_DIR
 from topowrestle.editor.library import MoveLibrary
 from topowrestle.fsm import FsmError, load_fsm
@@ -86,12 +87,22 @@ def test_a_bot_with_prefer_aims_for_that_move_only():
     snapshot = {"phase": "engaged", "paused": False, "attacker": None, "clock": 5.0, "moves": ["rear_choke"],
                 "players": [{"taken": True}, {"taken": True}]}
     hard = LEVELS["hard"]  # reacts in exactly 0.3 s, never misses: the pick comes one reaction later
+    q = np.zeros((2, 42))
+    q[0, :4], q[1, :4] = (-0.8, 0.0, 0.9, 0.0), (0.8, 0.0, 0.9, np.pi)  # facing each other, 1.6 m apart
+    poses = Poses(np.zeros((2, 1, 2, 3)), q)
 
     def after_a_reaction(brain: Brain, shown: dict) -> list:
-        assert brain.on_snapshot(shown, None) == [], "no bot picks the instant an offer shows"
-        return brain.on_snapshot({**shown, "clock": shown["clock"] + hard.reaction_s}, None)
+        assert not picks(brain.on_snapshot(shown, poses)), "no bot picks the instant an offer shows"
+        return brain.on_snapshot({**shown, "clock": shown["clock"] + hard.reaction_s}, poses)
 
-    assert after_a_reaction(Brain(0, welcome, prefer="mine", level=hard), snapshot) == [], "never picks another move"
+    def picks(out: list) -> list:
+        return [m for m in out if m[0] == "pick"]
+
+    preferring = Brain(0, welcome, prefer="mine", level=hard)
+    first = preferring.on_snapshot(snapshot, poses)
+    assert [t for t, _ in first] == ["walk"], "it walks on to its own placement, past the other offer"
+    later = preferring.on_snapshot({**snapshot, "clock": snapshot["clock"] + hard.reaction_s}, poses)
+    assert not picks(later), "never picks another move"
     both = {**snapshot, "moves": ["rear_choke", "mine"]}
     picked = after_a_reaction(Brain(0, welcome, prefer="mine", level=hard), both)
     assert picked == [("pick", {"move": "mine"})]
