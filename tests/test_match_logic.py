@@ -205,7 +205,7 @@ def test_against_an_idle_defender_the_attacker_locks_and_scores(logic):
 def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
     m = started(logic)
     launch(m, "front_headlock")  # the kneeling escape bot ducks its head out of the headlock
-    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0)
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0, level="hard")
     protocol = Protocol(FAST, 20, tuple(logic.moves))
     m.run(900, until=lambda s: s.phase is not Phase.ATTACK, each=lambda s: bot_intents(m, {1: escaper}, protocol))
     escape = m.events("escape")
@@ -222,7 +222,7 @@ def test_the_escape_point_follows_the_escape_progress_setting(logic, escape_prog
     m = started(MatchLogic(settings, logic.skeleton, logic.moves, logic.offers))
     launch(m, "front_headlock")
     attack = m.state.attack
-    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0)
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0, level="hard")
     protocol = Protocol(settings, 20, tuple(logic.moves))
     judged = []  # the progress the clock judged, tick by tick
 
@@ -287,6 +287,19 @@ def test_a_dropped_player_pauses_the_round_and_resumes_where_it_was(logic):
     assert m.state.attack.clock.progress == frozen[2] and m.state.tick == frozen[3] + 65
     snap = snapshot_of(m, 0)
     assert snap["paused"] and 0 < snap["players"][1]["forfeit_in"] <= FAST.seat_hold_s - 10
+
+
+def test_both_ready_while_one_was_away_starts_the_match_on_its_return(match):
+    # A page whose link drops for a moment in the waiting room (the heartbeat notices within 1.5 s):
+    # the other's Ready comes meanwhile; the match starts once it is back, nobody presses Ready again.
+    a, _ = match.join(), match.join()
+    match.tick((0, Ready()))
+    match.drop(0)
+    match.tick((1, Ready()))
+    assert match.state.phase is Phase.WAITING  # not without seat 0
+    match.reconnect(a.token)
+    match.tick()
+    assert match.state.phase is Phase.COUNTDOWN and match.events("match_started")
 
 
 def test_resume_within_the_hold_continues_the_attack(logic):

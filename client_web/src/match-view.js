@@ -3,14 +3,15 @@
 // intents flow out (drags, walk, picks, IK, ready/rematch). Nothing here simulates: the pose drawn
 // is always the server's, about two snapshot intervals late and interpolated.
 
-import { Mesh, MeshBasicMaterial, RingGeometry } from 'three';
+import { Mesh, MeshBasicMaterial, MeshStandardMaterial, RingGeometry, SphereGeometry } from 'three';
+import { focusPoint, framingDistance, nosePosition, OPPONENT_SHARE } from './camera.js';
 import { CloseCode } from './close-codes.js';
 import { Connection } from './connection.js';
 import { DragController } from './drag.js';
 import { pointAlong } from './geometry.js';
 import { toggleHelp } from './help.js';
 import { Hud } from './hud.js';
-import { eventMessage, hudView } from './hud-model.js';
+import { controlsHint, eventMessage, hudView, lostPickText } from './hud-model.js';
 import { Keyboard } from './keyboard.js';
 import { matchStatus } from './api.js';
 import { matchSocketUrl, seatTokens } from './links.js';
@@ -19,6 +20,7 @@ import { offerReplay } from './replay-history.js';
 import { RateMeter } from './rates.js';
 import { ServerClock, SnapshotBuffer } from './snapshot-buffer.js';
 import { Stage } from './stage.js';
+import { Stick, touchFirst } from './stick.js';
 import { canSpectateAfter, closeText, refusalToast, retryText } from './texts.js';
 import { WrestlerMesh } from './wrestler-mesh.js';
 
@@ -42,6 +44,9 @@ export class MatchView {
     Object.assign(this, { link, exit, navigate });
     this.root = document.getElementById('match');
     this.root.hidden = false;
+    // A finger-first device gets the thumb stick, tap-sized icons and touch hints (stick.js, styles.css).
+    this.touch = touchFirst();
+    document.body.classList.toggle('touch', this.touch);
     this.stage = new Stage(document.getElementById('viewport'));
     this.buffer = new SnapshotBuffer();
     this.clock = new ServerClock();
@@ -60,6 +65,7 @@ export class MatchView {
       onIk: () => this.toggleIk(),
       onHelp: toggleHelp,
       onLeave: () => this.leave(),
+      onCamera: () => this.resetCamera(),
     });
     const role = link.spectate ? 'spectator' : 'player';
     this.connection = new Connection({
@@ -138,12 +144,18 @@ export class MatchView {
       new MeshBasicMaterial({ color: FREE_COLORS.yours, transparent: true, opacity: 0.8, depthWrite: false }));
     this.marker.visible = false;
     this.stage.add(this.marker);
+    // A nose on each head: which way a wrestler looks, for players and spectators alike.
+    const names = skeleton.segments.map((s) => s.name);
+    this.noseIndex = { head: names.indexOf('head'), clavicleL: names.indexOf('clavicle_l'), clavicleR: names.indexOf('clavicle_r') };
+    this.headRadius = radii[this.noseIndex.head] ?? 0.1;
+    this.noses = Object.values(this.noseIndex).every((k) => k >= 0)
+      ? [0, 1].map(() => new Mesh(new SphereGeometry(0.045, 16, 10), new MeshStandardMaterial({ color: 0x2b2633, roughness: 0.5 })))
+      : [];
+    this.noses.forEach((n) => this.stage.add(n));
     this.hud.setCatalogue(this.catalogue, this.colors);
-    this.hud.hint(this.seat === null
-      ? 'Spectating · drag to orbit · wheel to zoom · H help'
-      : 'Drag your wrestler\'s limbs · W A S D walk · Q E turn · 1–9 pick a move · H help');
+    this.hud.hint(controlsHint({ spectator: this.seat === null, touch: this.touch }));
     if (this.seat === null) {
-      this.keyboard = new Keyboard({ onHelp: toggleHelp });
+      this.keyboard = new Keyboard({ onHelp: toggleHelp, onCamera: () => this.resetCamera() });
       return;
     }
     this.drag = new DragController(this.stage, {
@@ -155,13 +167,16 @@ export class MatchView {
       onEnd: (drag) => this.send(messages.dragEnd(drag)),
       onHover: () => this.paintHighlights(),
     });
+    const walking = { speed: 0.8 * limits.max_walk_speed, turnRate: 0.6 * limits.max_turn_rate };
+    const onWalk = (f, l, t) => this.send(messages.walk(f, l, t));
+    if (this.touch) this.stick = new Stick(document.getElementById('stick'), { ...walking, onWalk });
     this.keyboard = new Keyboard({
-      speed: 0.8 * limits.max_walk_speed,
-      turnRate: 0.6 * limits.max_turn_rate,
-      onWalk: (f, l, t) => this.send(messages.walk(f, l, t)),
+      ...walking,
+      onWalk,
       onDigit: (n) => this.hud.moveBar.pickByNumber(n),
       onIk: () => this.toggleIk(),
       onHelp: toggleHelp,
+      onCamera: () => this.resetCamera(),
     });
   }
 
@@ -179,7 +194,7 @@ export class MatchView {
     this.paintRoles(snapshot.attacker);
     this.paintHighlights();
     const context = { seat: this.seat, catalogue: this.catalogue, rules: this.welcomeMessage.rules };
-    this.hud.update(hudView({ ...snapshot, result: this.result }, context), { seat: this.seat, attacker: snapshot.attacker });
+    this.hud.update(hudView({ ...snapshot, result: this.result, roundResult: this.roundResult ?? null }, context), { seat: this.seat, attacker: snapshot.attacker });
   }
 
   event(message) {
@@ -189,6 +204,8 @@ export class MatchView {
       // The recording is flushed within a second: then the replay can be offered.
       setTimeout(() => { if (!this.disposed) this.replayOffer = offerReplay(this.link.matchId, this.navigate); }, 1500);
     }
+    if (message.kind === 'round_over') this.roundResult = message;
+    if (message.kind === 'move_started') this.lastStart = { seat: message.seat, at: performance.now() };
     if (message.kind === 'match_started') {
       this.result = null;
       this.replayOffer?.then((button) => button?.remove());
@@ -200,7 +217,8 @@ export class MatchView {
   }
 
   error(message) {
-    const text = refusalToast(message);
+    const text = lostPickText(message, { seat: this.seat, snapshot: this.latest ?? {}, lastStart: this.lastStart ?? null,
+      now: performance.now() }) ?? refusalToast(message);
     if (text) this.hud.toast(text);
   }
 
@@ -210,6 +228,7 @@ export class MatchView {
     } else if (status.state === 'retrying') {
       this.drag?.cancelAll({ silent: true }); // the server ends a dropped seat's drags itself
       this.keyboard?.releaseAll();
+      this.stick?.releaseAll();
       this.hud.connection(retryText(status.delayMs, status.attempt), [{ label: 'Back to the lobby', onClick: () => this.leave() }]);
     } else if (status.state === 'closed') {
       this.closed(status);
@@ -243,7 +262,13 @@ export class MatchView {
     if (!sample) return;
     sample.poses.forEach((pose, w) => this.wrestlers[w].setPose(pose));
     const [a, b] = [0, 1].map((w) => this.pelvis(this.wrestlers[w].pose));
-    this.stage.follow({ x: (a.x + b.x) / 2, y: (a.y + b.y) / 2 });
+    // A player's camera keeps its own wrestler in view whichever way it walks; a spectator's frames both.
+    const spectator = this.seat === null;
+    this.stage.follow(focusPoint(a, b, this.seat), 0.1, spectator ? framingDistance(Math.hypot(a.x - b.x, a.y - b.y)) : 0);
+    this.noses.forEach((nose, w) => {
+      const p = nosePosition(this.wrestlers[w].pose, this.noseIndex, this.headRadius);
+      nose.position.set(p.x, p.y, p.z);
+    });
     if (this.seat !== null) {
       const mine = this.seat === 0 ? a : b;
       this.marker.position.set(mine.x, mine.y, 0.012);
@@ -271,10 +296,17 @@ export class MatchView {
     return { x: pose[0], y: pose[1] };
   }
 
+  /** Back to the starting view: behind your wrestler, facing the opponent (C or the HUD's button). */
+  resetCamera() {
+    if (this.latest) this.frameCamera(this.latest.poses);
+  }
+
   frameCamera(poses) {
     this.framed = true;
     const [a, b] = poses.map((p) => this.pelvis(p));
-    if (this.seat === 1) this.stage.lookFrom(b, a);
+    // Centred where the camera then follows (camera.js focusPoint): it does not glide after framing.
+    if (this.seat === 1) this.stage.lookFrom(b, a, OPPONENT_SHARE);
+    else if (this.seat === 0) this.stage.lookFrom(a, b, OPPONENT_SHARE);
     else this.stage.lookFrom(a, b);
   }
 
@@ -319,6 +351,7 @@ export class MatchView {
     this.connection.stop();
     this.drag?.dispose();
     this.keyboard?.dispose();
+    this.stick?.dispose();
     this.hud.dispose();
     this.wrestlers?.forEach((w) => w.dispose());
     this.stage.dispose();

@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { clockText, eventMessage, hudView, roleOf, tangleRow } from '../src/hud-model.js';
+import { clockText, controlsHint, eventMessage, hudView, LOST_PICK_MS, lostPickText, roleOf, tangleRow } from '../src/hud-model.js';
 
 const catalogue = new Map([['rear_choke', { name: 'rear_choke', display_name: 'Rear-choke hold' }]]);
 const rules = { lock_progress: 0.9, lock_hold_s: 3, max_rounds: 3 };
@@ -60,7 +60,9 @@ describe('hudView', () => {
 
   it('explains a pause with who is reconnecting and how long the seat is held', () => {
     const paused = { ...base, paused: true, players: [players[0], { ...players[1], forfeit_in: 27.3 }] };
-    expect(hudView(paused, { seat: 0, catalogue, rules }).phase).toBe('Paused: Bo is reconnecting (seat held 28 s)');
+    expect(hudView(paused, { seat: 0, catalogue, rules }).phase)
+      .toBe("Paused: opponent reconnecting — Bo's seat held 28 s, the clock is stopped");
+    expect(hudView(paused, { seat: null, catalogue, rules }).phase).toBe('Paused: Bo is reconnecting (seat held 28 s)');
   });
 
   it('tells a waiting player the opponent has not joined yet', () => {
@@ -88,12 +90,37 @@ describe('eventMessage', () => {
 
   it('announces an attack on you with what to do', () => {
     expect(eventMessage({ kind: 'move_started', seat: 1, move: 'rear_choke', counter: false }, context).banner.sub)
-      .toBe('Bo: Rear-choke hold — drag to escape');
+      .toBe('Bo picked first: Rear-choke hold — drag to escape');
+    expect(eventMessage({ kind: 'move_started', seat: 0, move: 'rear_choke', counter: false }, context).banner.sub)
+      .toBe('your pick won: the Rear-choke hold');
+  });
+
+  it('explains a refused pick by the other player having picked first, just before', () => {
+    const refused = { code: 'not_available' };
+    const lastStart = { seat: 1, at: 1000 };
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart, now: 1400 })).toBe('Too late: Bo picked first.');
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart, now: 1000 + LOST_PICK_MS + 1 })).toBeNull();
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart: { seat: 0, at: 1000 }, now: 1100 })).toBeNull();
+    expect(lostPickText({ code: 'wrong_phase' }, { seat: 0, snapshot: base, lastStart, now: 1100 })).toBeNull();
+    expect(lostPickText(refused, { seat: 0, snapshot: base, lastStart: null, now: 1100 })).toBeNull();
   });
 
   it('says the result of the match', () => {
     expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'points', score: [2, 1] }, context).banner.text).toBe('You win 2–1!');
-    expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'forfeit', score: [0, 0] }, context).banner.sub).toBe('the other player left');
+    expect(eventMessage({ kind: 'match_over', winner: 0, reason: 'forfeit', score: [0, 0] }, context).banner.sub)
+      .toBe('your opponent left the match (forfeit)');
+    expect(eventMessage({ kind: 'round_over', round: 2, winner: null, reason: 'timeout' }, context).banner.sub)
+      .toBe('round 2: time ran out, no point');
+  });
+
+  it('says why the last round ended while the next one is coming', () => {
+    const over = { ...base, phase: 'round_over' };
+    expect(hudView({ ...over, roundResult: { round: 1, winner: null, reason: 'timeout' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: time ran out, no point · next round soon');
+    expect(hudView({ ...over, roundResult: { round: 1, winner: 1, reason: 'lock' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: Bo scored with a lock · next round soon');
+    expect(hudView({ ...over, roundResult: { round: 1, winner: 0, reason: 'lock' } }, { seat: 0, catalogue, rules }).phase)
+      .toBe('Round 1: you scored with a lock · next round soon');
   });
 
   it('toasts the other player coming and going, but not yourself', () => {
@@ -106,5 +133,19 @@ describe('eventMessage', () => {
     expect(eventMessage({ kind: 'round_over', reason: 'lock', round: 1 }, context)).toBeNull();
     expect(eventMessage({ kind: 'round_over', reason: 'timeout', round: 1 }, context).banner.text).toBe('Time!');
     expect(eventMessage({ kind: 'something_new' }, context)).toBeNull();
+  });
+});
+
+describe('controlsHint', () => {
+  it('names keys on a keyboard and the stick and taps on a touch screen', () => {
+    const keys = controlsHint({ spectator: false, touch: false });
+    expect(keys).toContain('W A S D');
+    expect(keys).toContain('1–9');
+    const touch = controlsHint({ spectator: false, touch: true });
+    expect(touch).toContain('stick');
+    expect(touch).toContain('tap');
+    for (const key of ['W A S D', 'Q E', '1–9', ' H ', ' C ']) expect(touch).not.toContain(key);
+    expect(controlsHint({ spectator: true, touch: true })).not.toMatch(/wheel|\bC\b|\bH\b/);
+    expect(controlsHint({ spectator: true, touch: false })).toContain('wheel');
   });
 });

@@ -104,8 +104,9 @@ class Page:
 
 
 def new_tab(browser, contexts: list, **context_options) -> Page:
-    """A fresh tab in its own browser context (own storage, like another player's browser)."""
-    context = browser.new_context(viewport=VIEWPORT, **context_options)
+    """A fresh tab in its own browser context (own storage, like another player's browser);
+    ``context_options`` go to Playwright's ``new_context`` (e.g. a phone's viewport and touch)."""
+    context = browser.new_context(**{"viewport": VIEWPORT, **context_options})
     contexts.append(context)
     tab = Page(context.new_page())
     tab.page.set_default_timeout(30_000)
@@ -319,6 +320,33 @@ def press(tab, selector: str) -> None:
     box = tab.page.evaluate(f"""() => {{ const r = document.querySelector({selector!r}).getBoundingClientRect();
         return [r.left + r.width / 2, r.top + r.height / 2]; }}""")
     tab.page.mouse.click(*box)
+
+
+def ready_until_started(tab, timeout: float = 30) -> None:
+    """Press Ready (again while it shows: a press before the other player sat down may be lost) until
+    the match has left the waiting phase."""
+    def started() -> bool:
+        if tab.match("m.latest && m.latest.phase") not in (None, "waiting"):
+            return True
+        if tab.page.locator("#hud-ready").is_visible():
+            press(tab, "#hud-ready")
+        return False
+
+    wait_until(started, timeout, interval=1.0, what="the match to start")
+
+
+def round_one_against_an_idle_bot(server: LiveServer, open_page: Callable[..., Page], **options) -> Page:
+    """A new tab (``options`` for its browser context) in seat 0 of a new match against the idle bot,
+    Ready pressed, once round 1 is in free play."""
+    match = server.create_match(bot="idle", bot_seat=1)
+    tab = open_page(**options)
+    tab.page.goto(server.base_url + match["links"]["seat0"])
+    joined(tab)
+    wait_until(lambda: tab.match("m.latest && m.latest.players[1].taken"), 20, what="the bot")
+    ready_until_started(tab)
+    wait_until(lambda: tab.match("m.latest.round") == 1 and tab.match("m.latest.phase") == "free", 40,
+               what=lambda: f"round 1 ({tab.match('m.latest.phase')})")
+    return tab
 
 
 def roots_apart(tab) -> float:

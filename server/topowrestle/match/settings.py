@@ -79,6 +79,9 @@ class Settings:
     violation_burst: float = _setting(20.0, "protocol violations tolerated in a burst before close 1008", 1.0, 10000.0)
     violation_refill_per_s: float = _setting(1.0, "violations forgiven per second", 0.0, 1000.0)
     input_queue_len: int = _setting(64, "queued intents per seat and tick; more are dropped (counted)", 1, 10000)
+    heartbeat_timeout_s: float = _setting(1.5, "a client that pings (the web client does, every 0.5 s) and then "
+                                                "sends nothing for this long is taken as gone at once: its seat is "
+                                                "held and a running match pauses for both", 0.2, 600.0)
     hello_timeout_s: float = _setting(10.0, "a connection must send join or resume within this time", 0.1, 600.0)
     max_name_chars: int = _setting(24, "longest player display name", 1, 200)
 
@@ -124,6 +127,16 @@ class Settings:
     stall_progress_step: float = _setting(0.02, "a rise of the attack's peak progress smaller than this does not "
                                                 "restart the attack_stall_s clock", 0.0, 1.0)
     escape_cooldown_s: float = _setting(1.0, "after an escape no new attack may start for this long", 0.0, 60.0)
+    offer_min_s: float = _setting(1.0, "an offered attack stays shown at least this long once shown (while "
+                                       "the would-be attacker stays within offer_near_m of its placement)", 0.0, 30.0)
+    offer_hold_s: float = _setting(0.5, "an offered attack the FSM no longer locates stays shown this long (no "
+                                        "flicker while the bodies stay near its placement)", 0.0, 30.0)
+    offer_near_m: float = _setting(0.2, "how far the would-be attacker's root may move (relative to the opponent) "
+                                        "while an offer is held for it", 0.0, 5.0)
+    offer_near_rad: float = _setting(0.6, "how far it may turn (relative to the opponent) while an offer is held",
+                                     0.0, 3.2)
+    counter_min_s: float = _setting(1.2, "a counter offered to the defender stays shown at least this long during "
+                                         "the attack (long enough to read and click)", 0.0, 30.0)
 
     # ---------------------------------------------------------------- posture editor and move library
     user_dir: str = _setting(DEFAULT_USER_DIR, "the user move library: moves/ holds the moves saved by the "
