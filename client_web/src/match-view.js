@@ -18,7 +18,8 @@ import { matchSocketUrl, seatTokens } from './links.js';
 import { decodeSnapshot, messages } from './protocol.js';
 import { RateMeter } from './rates.js';
 import { ServerClock, SnapshotBuffer } from './snapshot-buffer.js';
-import { Stage } from './stage.js';
+import { PlacementChooser, rootOf } from './placement.js';
+import { PlacementMarker, Stage } from './stage.js';
 import { Stick, touchFirst } from './stick.js';
 import { canSpectateAfter, closeText, refusalToast, retryText } from './texts.js';
 import { WrestlerMesh } from './wrestler-mesh.js';
@@ -139,6 +140,7 @@ export class MatchView {
     const radii = skeleton.segments.map((s) => s.radius);
     this.wrestlers = [0, 1].map(() => new WrestlerMesh(radii, FREE_COLORS.theirs));
     this.wrestlers.forEach((w) => this.stage.add(w));
+    // Your wrestler's blue ring (follows it on the floor), and for a player the yellow "stand here" marker.
     this.marker = new Mesh(new RingGeometry(0.3, 0.36, 48),
       new MeshBasicMaterial({ color: FREE_COLORS.yours, transparent: true, opacity: 0.8, depthWrite: false }));
     this.marker.visible = false;
@@ -151,6 +153,10 @@ export class MatchView {
       ? [0, 1].map(() => new Mesh(new SphereGeometry(0.045, 16, 10), new MeshStandardMaterial({ color: 0x2b2633, roughness: 0.5 })))
       : [];
     this.noses.forEach((n) => this.stage.add(n));
+    if (this.seat !== null) {
+      this.placementChooser = new PlacementChooser(this.catalogue);
+      this.placementMarker = new PlacementMarker(this.stage);
+    }
     this.hud.setCatalogue(this.catalogue, this.colors);
     this.hud.hint(controlsHint({ spectator: this.seat === null, touch: this.touch }));
     if (this.seat === null) {
@@ -192,6 +198,7 @@ export class MatchView {
     if (!this.framed) this.frameCamera(snapshot.poses);
     this.paintRoles(snapshot.attacker);
     this.paintHighlights();
+    this.showPlacement(snapshot);
     const context = { seat: this.seat, catalogue: this.catalogue, rules: this.welcomeMessage.rules };
     this.hud.update(hudView({ ...snapshot, result: this.result, roundResult: this.roundResult ?? null }, context), { seat: this.seat, attacker: snapshot.attacker });
   }
@@ -266,6 +273,7 @@ export class MatchView {
       this.marker.position.set(mine.x, mine.y, 0.012);
       this.marker.visible = true;
     }
+    this.placementMarker?.update();
     this.drag?.flush(now);
     if (now - this.lastNetPaint > 500) {
       this.lastNetPaint = now;
@@ -274,6 +282,20 @@ export class MatchView {
         snapHz: this.snapshotRate.rate(),
       });
     }
+  }
+
+  /** Where to stand for the nearest hold you are not offered yet (placement.js): the yellow floor marker. */
+  showPlacement(snapshot) {
+    if (!this.placementChooser) return;
+    const other = 1 - this.seat;
+    const ready = snapshot.q[this.seat]?.length >= 4 && snapshot.q[other]?.length >= 4;
+    this.placement = this.placementChooser.choose({
+      mine: ready ? rootOf(snapshot.q[this.seat]) : null,
+      opponent: ready ? rootOf(snapshot.q[other]) : null,
+      offered: snapshot.moves ?? [],
+      phase: snapshot.paused ? 'paused' : snapshot.phase,
+    });
+    this.placementMarker.show(this.placement);
   }
 
   /** Where a point of a segment of wrestler `seat` is on screen (client pixels): for the browser tests. */
@@ -345,6 +367,7 @@ export class MatchView {
     this.stick?.dispose();
     this.hud.dispose();
     this.wrestlers?.forEach((w) => w.dispose());
+    this.placementMarker?.dispose();
     this.stage.dispose();
     this.root.hidden = true;
   }

@@ -3,9 +3,9 @@
 // told that z is up.
 
 import {
-  AmbientLight, CircleGeometry, Color, DirectionalLight, Fog, GridHelper, HemisphereLight, Mesh,
-  MeshStandardMaterial, PCFShadowMap, PerspectiveCamera, PlaneGeometry, RingGeometry, Scene,
-  SRGBColorSpace, Vector3, WebGLRenderer,
+  AmbientLight, CircleGeometry, Color, DirectionalLight, Fog, GridHelper, Group, HemisphereLight, Mesh,
+  MeshBasicMaterial, MeshStandardMaterial, PCFShadowMap, PerspectiveCamera, PlaneGeometry, RingGeometry, Scene,
+  Shape, ShapeGeometry, SRGBColorSpace, Vector3, WebGLRenderer,
 } from 'three';
 import { OrbitControls } from 'three/addons/controls/OrbitControls.js';
 import { MAX_POLAR, MIN_POLAR } from './camera.js';
@@ -75,7 +75,8 @@ export class Stage {
     this.scene.add(sun);
   }
 
-  /** A wrestling mat: the square arena, the competition circle and the centre circle. */
+  /** A wrestling mat: the square arena, the competition circle and the centre circle (the pale ring,
+   *  radius 0.5 m: the wrestlers start a round either side of it). */
   addMat() {
     const flat = (geometry, color, z) => {
       const mesh = new Mesh(geometry, new MeshStandardMaterial({ color, roughness: 0.9 }));
@@ -200,5 +201,68 @@ export class Stage {
     this.renderer.dispose();
     this.renderer.forceContextLoss(); // browsers allow only a few live WebGL contexts per page
     this.canvas.remove();
+  }
+}
+
+/** The attacker's yellow (shared/skeleton.json colours): the spot where an attacker would stand. */
+const PLACEMENT_COLOR = 0xf2c230;
+/** The label floats this high (m) over the spot, clear of the ring. */
+const LABEL_HEIGHT = 0.25;
+
+/**
+ * "Stand here for this hold": a yellow ring on the floor with an arrow the way to face, and an HTML
+ * label with the move's name (placement.js chooses the spot; the match view calls `show` per
+ * snapshot and `update` per frame). `position` and `yaw` are kept for the browser tests.
+ */
+export class PlacementMarker {
+  /** @param {Stage} stage */
+  constructor(stage) {
+    this.stage = stage;
+    const material = new MeshBasicMaterial({ color: PLACEMENT_COLOR, transparent: true, opacity: 0.85, depthWrite: false });
+    this.group = new Group();
+    this.group.add(new Mesh(new RingGeometry(0.2, 0.25, 48), material));
+    const arrow = new Shape();
+    arrow.moveTo(0.42, 0);
+    arrow.lineTo(0.28, 0.08);
+    arrow.lineTo(0.28, -0.08);
+    arrow.closePath();
+    this.group.add(new Mesh(new ShapeGeometry(arrow), material));
+    this.group.position.z = 0.014; // over the mat and your own blue ring
+    this.group.visible = false;
+    stage.add(this.group);
+    this.label = document.createElement('div');
+    this.label.className = 'placement-label';
+    this.label.hidden = true;
+    stage.container.appendChild(this.label);
+    this.spot = null;
+  }
+
+  /** `spot`: {x, y, yaw, label} (placement.js) or null to hide. */
+  show(spot) {
+    this.spot = spot;
+    this.group.visible = spot !== null;
+    if (!spot) {
+      this.label.hidden = true;
+      return;
+    }
+    this.group.position.x = spot.x;
+    this.group.position.y = spot.y;
+    this.group.rotation.z = spot.yaw; // the arrow (+x in its own frame) points the way to face
+    if (this.label.textContent !== spot.label) this.label.textContent = spot.label;
+  }
+
+  /** Keeps the label over the spot as the camera moves (hidden when the spot is behind the camera). */
+  update() {
+    if (!this.spot) return;
+    const v = new Vector3(this.spot.x, this.spot.y, LABEL_HEIGHT).project(this.stage.camera);
+    const { clientWidth: w, clientHeight: h } = this.stage.container;
+    const visible = v.z < 1 && Math.abs(v.x) <= 1.1 && Math.abs(v.y) <= 1.1;
+    this.label.hidden = !visible;
+    if (visible) this.label.style.transform = `translate(${((v.x + 1) / 2) * w}px, ${((1 - v.y) / 2) * h}px) translate(-50%, -100%)`;
+  }
+
+  dispose() {
+    this.label.remove();
+    this.stage.scene.remove(this.group);
   }
 }
