@@ -8,6 +8,7 @@ the score alone) and, on the desktop, the attack panel stays off the wrestlers' 
 from __future__ import annotations
 
 import math
+import time
 
 import pytest
 
@@ -92,6 +93,12 @@ def hold_stick(tab, cdp, steer, until, timeout: float = 8.0) -> None:
     tab.page.wait_for_timeout(500)  # the stop reaches the server and snapshots come back
 
 
+def within(seconds: float, condition):
+    """``condition``, or true anyway once ``seconds`` have passed (a thumb that gives up, not a failure)."""
+    end = time.monotonic() + seconds
+    return lambda: condition() or time.monotonic() > end
+
+
 def distance(tab) -> float:
     """Between the two roots (m), in the newest snapshot."""
     return tab.match("Math.hypot(m.latest.q[0][0] - m.latest.q[1][0], m.latest.q[0][1] - m.latest.q[1][1])")
@@ -134,10 +141,17 @@ def test_a_phone_walks_and_turns_with_the_stick_and_taps_a_move_to_pick_it(fresh
 
     # Up walks; the thumb leans toward the bot as a person steers, and
     # lets go once a hold is offered — or tries again, on a loaded machine the stop may come late.
-    for _ in range(4):
+    # Close to the bot (the bodies stop at contact) the thumb only turns, to face it, as a person would.
+    steer = lambda: max(-0.8, min(0.8, -1.5 * bearing(tab)))  # noqa: E731
+    for _ in range(6):
         if offered(tab):
             break
-        hold_stick(tab, cdp, lambda: (max(-0.8, min(0.8, -1.5 * bearing(tab))), -1.0), lambda: offered(tab), 15)
+        if distance(tab) > 0.55:
+            hold_stick(tab, cdp, lambda: (steer(), -1.0), lambda: offered(tab) or distance(tab) <= 0.55, 15)
+        else:
+            hold_stick(tab, cdp, lambda: (steer(), 0.0), within(6, lambda: offered(tab) or abs(bearing(tab)) < 0.05), 8)
+            if not offered(tab):  # facing it and still nothing: a short step in
+                hold_stick(tab, cdp, lambda: (steer(), -0.5), within(1.5, lambda: offered(tab)), 8)
     x1, y1, _ = me(tab)
     assert math.hypot(x1 - x, y1 - y) > 0.3, f"the stick walked the wrestler only {math.hypot(x1 - x, y1 - y):.2f} m"
     assert any(f > 0 for f, _, _ in walks(tab)), walks(tab)
