@@ -93,6 +93,20 @@ def hold_stick(tab, cdp, steer, until, timeout: float = 8.0) -> None:
     tab.page.wait_for_timeout(500)  # the stop reaches the server and snapshots come back
 
 
+def to_the_marker(tab) -> tuple[float, float]:
+    """The stick (turn, walk) that takes your wrestler to the floor marker's spot and heading; toward
+    the bot while no marker shows."""
+    x, y, heading = me(tab)
+    spot = tab.match("m.placement && [m.placement.x, m.placement.y, m.placement.yaw]")
+    if not spot:
+        return max(-0.8, min(0.8, -1.5 * bearing(tab))), -1.0
+    gap = math.hypot(spot[0] - x, spot[1] - y)
+    off = math.remainder((math.atan2(spot[1] - y, spot[0] - x) if gap > 0.08 else spot[2]) - heading, math.tau)
+    turn = max(-0.8, min(0.8, -1.5 * off))
+    walk = -min(1.0, 0.3 + 2.0 * gap) if gap > 0.08 and abs(off) < 0.6 else 0.0
+    return turn, walk
+
+
 def within(seconds: float, condition):
     """``condition``, or true anyway once ``seconds`` have passed (a thumb that gives up, not a failure)."""
     end = time.monotonic() + seconds
@@ -141,17 +155,12 @@ def test_a_phone_walks_and_turns_with_the_stick_and_taps_a_move_to_pick_it(fresh
 
     # Up walks; the thumb leans toward the bot as a person steers, and
     # lets go once a hold is offered — or tries again, on a loaded machine the stop may come late.
-    # Close to the bot (the bodies stop at contact) the thumb only turns, to face it, as a person would.
-    steer = lambda: max(-0.8, min(0.8, -1.5 * bearing(tab)))  # noqa: E731
+    # As a person does: walk to the floor marker of the nearest hold (turn toward it, walk, turn to
+    # the arrow's heading) until the hold is offered; the thumb lets go once it is.
     for _ in range(6):
         if offered(tab):
             break
-        if distance(tab) > 0.55:
-            hold_stick(tab, cdp, lambda: (steer(), -1.0), lambda: offered(tab) or distance(tab) <= 0.55, 15)
-        else:
-            hold_stick(tab, cdp, lambda: (steer(), 0.0), within(6, lambda: offered(tab) or abs(bearing(tab)) < 0.05), 8)
-            if not offered(tab):  # facing it and still nothing: a short step in
-                hold_stick(tab, cdp, lambda: (steer(), -0.5), within(1.5, lambda: offered(tab)), 8)
+        hold_stick(tab, cdp, lambda: to_the_marker(tab), within(12, lambda: offered(tab)), 15)
     x1, y1, _ = me(tab)
     assert math.hypot(x1 - x, y1 - y) > 0.3, f"the stick walked the wrestler only {math.hypot(x1 - x, y1 - y):.2f} m"
     assert any(f > 0 for f, _, _ in walks(tab)), walks(tab)
