@@ -91,7 +91,12 @@ def test_speed_camera_scrub_and_share(watched):
     tab, _ = watched
     tab.page.select_option("#replay-speed", "4")
     assert replay(tab, "r.clock.speed") == 4
+    # Play and pause at 1×: at 4× a short match's replay can end (and stop by itself) within the second.
+    tab.page.select_option("#replay-speed", "1")
     replay(tab, "r.clock.seek(0)")
+    if replay(tab, "r.clock.playing"):
+        tab.page.click("#replay-play")
+    assert replay(tab, "r.clock.playing") is False
     tab.page.click("#replay-play")
     tab.page.wait_for_timeout(1000)
     played = replay(tab, "r.clock.time")
