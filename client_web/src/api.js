@@ -8,7 +8,8 @@ export class ApiError extends Error {
   }
 }
 
-async function request(path, init) {
+/** fetch → the JSON body; an `ApiError` (with the server's code and message) for a refusal or no server. */
+export async function request(path, init) {
   let response;
   try {
     response = await fetch(path, { headers: { 'content-type': 'application/json' }, ...init });

@@ -1,34 +1,19 @@
 // The replay HTTP API (shared/protocol.md §11): the history list, one replay, its streamed frames.
 
 import { decodeMultiStream } from '@msgpack/msgpack';
-import { ApiError } from './api.js';
-
-async function json(path) {
-  let response;
-  try {
-    response = await fetch(path);
-  } catch {
-    throw new ApiError(0, 'offline', 'The server cannot be reached. Is it running?');
-  }
-  const body = await response.json().catch(() => ({}));
-  if (!response.ok) {
-    const detail = body.detail ?? {};
-    throw new ApiError(response.status, detail.code ?? 'http_error', detail.message ?? `The server answered ${response.status}.`, detail);
-  }
-  return body;
-}
+import { ApiError, request } from './api.js';
 
 /** A page of replays, newest first: `{replays: [...], next_before}`; `match` keeps one match's. */
 export function listReplays({ limit = 10, before = null, match = null } = {}) {
   const query = new URLSearchParams({ limit: String(limit) });
   if (before !== null) query.set('before', String(before));
   if (match !== null) query.set('match', match);
-  return json(`/api/replays?${query}`);
+  return request(`/api/replays?${query}`);
 }
 
 /** One replay: summary, rules, events and timeline markers. */
 export function getReplay(id) {
-  return json(`/api/replays/${encodeURIComponent(id)}`);
+  return request(`/api/replays/${encodeURIComponent(id)}`);
 }
 
 /** Calls `onFrames(frames)` for each batch of frames as it arrives; resolves with the frame count. */
@@ -47,5 +32,5 @@ export async function streamFrames(id, onFrames, { signal } = {}) {
 
 /** The move catalogue (for move titles): `[{name, display_name, ...}]`. */
 export async function getMoves() {
-  return (await json('/api/moves')).moves;
+  return (await request('/api/moves')).moves;
 }
