@@ -60,7 +60,7 @@ def test_the_attacker_lifts_the_idle_defenders_arms(skeleton, lift):
     assert result.min_clearance.min() >= -0.01 and result.min_self_clearance.min() >= -0.01
     assert result.max_jump.max() <= 0.5 and result.joint_violation.max() <= 1e-9
     assert result.min_floor.min() >= -1e-4 and result.finite and result.failures == 0
-    rigid = run_scenario(skeleton, lift, [], 6 * HZ, record=True)  # the Duel's default: a rigid defender
+    rigid = run_scenario(skeleton, lift, [], 6 * HZ, record=True, yielding=False)  # the paper's rigid defender
     assert elevations(skeleton, rigid).max() < 15.0  # the same move against the old, rigid defender
 
 

@@ -52,6 +52,9 @@ from topowrestle.topology import TopologyCoordinates, topology_coordinates
 WRITHE_RATE = 0.35
 CENTER_RATE = 0.3
 DENSITY_RATE = 0.6
+#: A yielding defender standing still holds its root's x, y and heading with this weight (below a
+#: drag's 200): pressure moves its limbs and spine, not its stance.
+STANCE_WEIGHT = 100.0
 
 
 def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
@@ -117,12 +120,13 @@ class Duel:
     attack; its tangles are tracked with targets approaching the goal coordinates gradually.
     ``track(tangles)`` narrows what the attacker tracks to an explicit tuple (the FSM's next edge,
     ``topowrestle.fsm``); progress still measures the whole move. The attack lasts until the caller
-    ends it (``set_roles(attacker, None)``). ``yielding`` makes the defender give way to the attacker's
-    pressure (``limits.Compliance``, ``tasks.YieldTask``).
+    ends it (``set_roles(attacker, None)``). The defender gives way to the attacker's pressure
+    (``limits.Compliance``, ``tasks.YieldTask``); ``yielding=False`` makes it the paper's rigid defender
+    (eq. 15–18 alone), kept for tests that compare against it.
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
-                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = False) -> None:
+                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = True) -> None:
         self.skeleton = skeleton
         self.dt = float(dt)
         self.settings = settings or StepSettings()
@@ -133,9 +137,9 @@ class Duel:
         self.move: Move | None = None
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.tick_count = 0
-        #: The defender's yielding (``Compliance``, ``yielding=True``): the attacker's step may press its
-        #: arms and trunk a little, its own step gives way. None (the default until the built-in holds
-        #: and the FSM are re-made for it): a rigid defender, the paper's eq. 15–18 alone.
+        #: The defender's yielding (``Compliance``, the default): the attacker's step may press its arms
+        #: and trunk a little, its own step gives way. None (``yielding=False``): a rigid defender, the
+        #: paper's eq. 15–18 alone.
         self.compliance: Compliance | None = Compliance.of(skeleton) if yielding else None
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
@@ -255,6 +259,11 @@ class Duel:
             # drags is free of that (escaping is the player's business).
             tasks.append(YieldTask(yielding, () if w.drags else self.tracked_tangles))
         forward, left, turn = w.walk
+        if yielding is not None and not (forward or left or turn):
+            # A pressed defender gives way with its limbs and spine, not by turning or sliding on its
+            # planted feet: without this a rear bear hug turned the idle defender's root 31° in 5 s.
+            # Below a drag's weight, so a dragged pelvis still moves.
+            tasks.append(RootTask(body.q[:2].copy(), float(body.q[3]), weight=STANCE_WEIGHT))
         if forward or left or turn:
             heading = body.q[3]
             c, s = math.cos(heading), math.sin(heading)

@@ -156,7 +156,7 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
                  on_progress: Callable[[int, int], None] | None = None,
-                 ends: Callable[[float, float], str | None] | None = None, yielding: bool = False,
+                 ends: Callable[[float, float], str | None] | None = None, yielding: bool = True,
                  move_path: str | None = None) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
@@ -164,7 +164,7 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     seconds)`` is the caller's rule for the attack (the Duel has none): called after every tick with the
     attack's progress (0..1) and the simulated time, a name it returns is recorded as an event and ends
     the attack (the attacker stops tracking); None, or no ``ends``: the attack goes on. ``yielding``
-    False makes the defender rigid (``Duel``). ``move_path`` (optional) names the file the move came
+    False makes the defender rigid (``Duel``; yielding is the default). ``move_path`` (optional) names the file the move came
     from, for the report and the record."""
     q_att, q_def = start_configurations(skeleton, move)
     duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver, yielding=yielding)
