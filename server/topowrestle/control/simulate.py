@@ -164,8 +164,8 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     seconds)`` is the caller's rule for the attack (the Duel has none): called after every tick with the
     attack's progress (0..1) and the simulated time, a name it returns is recorded as an event and ends
     the attack (the attacker stops tracking); None, or no ``ends``: the attack goes on. ``yielding``
-    False makes the defender rigid (``Duel``; yielding is the default). ``move_path`` (optional) names the file the move came
-    from, for the report and the record."""
+    False makes the defender rigid (``Duel``; yielding is the default). ``move_path`` (optional) names
+    the file the move came from, for the report and the record."""
     q_att, q_def = start_configurations(skeleton, move)
     duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver, yielding=yielding)
     duel.set_roles(0, move)
