@@ -55,7 +55,9 @@ def test_grips_alone_do_not_make_the_hold(skeleton, name):
     alone = dataclasses.replace(move, tangles=())
     result = run_scenario(skeleton, alone, [], 5 * HZ, record=True)
     reach = grip_reach(skeleton, result, move)
-    assert reach.min() > 0.2 and np.abs(reach - reach[0]).max() < 0.01  # the hand never went for it
+    # The hand never went for it: never nearer the landmark than at the start (the yielding defender's
+    # arm may settle a few cm farther away, so only nearing is ruled out).
+    assert reach.min() > 0.2 and reach.min() > reach[0].min() - 0.01
     # The move's own tangles stay where the start placement has them: nothing twisted.
     first, last = (writhe_matrix(*(skeleton.segments(np.array(q)) for q in result.records[k]["q"])) for k in (0, -1))
     for tangle in move.tangles:

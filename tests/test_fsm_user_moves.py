@@ -130,12 +130,13 @@ def test_a_hold_that_also_wraps_the_defenders_arms_still_builds_within_the_half_
     assert goal in seen, "the designed state is reachable from the untangled one"
 
 
-#: From behind: the right arm hooks the defender's right arm, the left arm wraps the torso — the latter
-#: is also a state of rear_bear_hug, which the FSM would merge with a posture of that move's.
+#: From behind: the right arm hooks the defender's right arm, the left arm wraps the torso with the rear
+#: bear hug's own goal (−0.3) — so the FSM would merge that state with a posture of rear_bear_hug's.
+#: (Against the yielding defender a −0.25 wrap merges without breaking the rule: no replan to test.)
 REAR_HOOK = {"name": "rear_hook", "display_name": "Rear hook", "start": {"relation": "behind", "distance": 0.3},
              "tangles": [{"attacker": "right_arm", "defender": "right_arm", "writhe": 0.3, "center": [0.0, 0.0],
                           "density": 0.0},
-                         {"attacker": "left_arm", "defender": "torso", "writhe": -0.25, "center": [0.0, 0.0],
+                         {"attacker": "left_arm", "defender": "torso", "writhe": -0.3, "center": [0.0, 0.0],
                           "density": 0.0}]}
 
 

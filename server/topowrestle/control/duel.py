@@ -25,6 +25,7 @@ from topowrestle.control.limits import (
     SelfClearance,
     StepBound,
     SupportLimit,
+    UprightTrunk,
     WritheBound,
 )
 from topowrestle.control.moves import Move
@@ -37,6 +38,7 @@ from topowrestle.control.tasks import (
     GripTask,
     PostureTask,
     RootTask,
+    ScaledTask,
     SeparationTask,
     Tangle,
     Task,
@@ -55,6 +57,12 @@ DENSITY_RATE = 0.6
 #: A yielding defender standing still holds its root's x, y and heading with this weight (below a
 #: drag's 200): pressure moves its limbs and spine, not its stance.
 STANCE_WEIGHT = 100.0
+#: Walking in: an attack's tangles and grips are fully on once the attacker's root is within this many
+#: metres and radians of the move's start placement (nothing at 1.5 times these), or once one of the
+#: move's tangles is this far to its goal (the attack was already under way).
+APPROACH_NEAR = 0.10
+APPROACH_TURN = math.radians(15.0)
+APPROACH_ENGAGED = 0.25
 
 
 def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
@@ -97,6 +105,8 @@ class Wrestler:
     #: tracking starts); its writhe is not reused (see ``_tasks``). Cleared by a new move and by IK mode.
     commanded: dict[tuple[str, str], TopologyCoordinates] = field(default_factory=dict)
     failures: int = 0
+    #: The current attack has reached its start placement (``Duel.approach_scale``); reset by ``set_roles``.
+    engaged: bool = False
 
 
 @dataclass(frozen=True)
@@ -145,6 +155,8 @@ class Duel:
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
                                     CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
+        index = {name: k for k, name in enumerate(skeleton.dof_names)}
+        self._flex_dofs = (index["lumbar_flex"], index["thorax_flex"])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
         self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])
 
@@ -177,6 +189,7 @@ class Duel:
             self.attacker = attacker
         self.move = move
         self.tracked = None
+        self.wrestlers[attacker].engaged = False
         self.set_ik_mode(False)
 
     @property
@@ -272,33 +285,95 @@ class Duel:
             tasks.append(RootTask(target_xy, heading + turn * self.dt))
             # Feet glide with the root while walking: the anchors follow the commanded displacement.
             w.foot_anchors[..., :2] += velocity * self.dt
+        if wrestler == self.attacker and self.move is not None:
+            tasks.extend(self._attack_tasks(w, body))  # (walking in moves the foot anchors: first)
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
         tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
         for drag in w.drags.values():
             tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
-        if wrestler == self.attacker and self.move is not None:
-            if w.ik_mode:
-                tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
-            else:
-                # Center and density step from the previous *commanded* values: stepped from the measured
-                # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
-                # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
-                # from the measured one, as in the paper: a commanded writhe running ahead would pull
-                # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
-                # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
-                # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
-                # before), so an attack begun from anywhere winds up as it always did.
-                for tangle, measured in self.tangle_coordinates():
-                    key = (tangle.attacker_chain, tangle.defender_chain)
-                    if WritheTask.shape_gate(tangle, measured.writhe) == 0.0:
-                        w.commanded.pop(key, None)
-                    previous = w.commanded.get(key, measured)
-                    target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
-                                      tangle.coordinates, self.dt)
-                    w.commanded[key] = target
-                    tasks.append(WritheTask(tangle, target))
-                tasks.extend(GripTask(grip) for grip in self.move.grips)
         return tasks
+
+    def approach_scale(self) -> float:
+        """How far the tangles and grips of the current attack are switched in, 0..1 (see "Walking in",
+        ``docs/control.md``): 1 once the attacker has reached the move's start placement relative to the
+        defender (within ``APPROACH_NEAR`` m and ``APPROACH_TURN`` rad) or the attack is already under
+        way (one of its tangles ≥ ``APPROACH_ENGAGED`` of its goal: a switch, an FSM state mid-hold);
+        before that it ramps from 0 at 1.5 times those distances. Latched per attack (``set_roles``)."""
+        w = self.wrestlers[self.attacker]
+        if self.move is None or w.engaged:
+            return 1.0
+        error, turn = self.placement_error()
+        scale = min(1.0, max(0.0, 3.0 - 2.0 * error / APPROACH_NEAR)) * \
+            min(1.0, max(0.0, 3.0 - 2.0 * abs(turn) / APPROACH_TURN))
+        if scale >= 1.0 or self._formed() >= APPROACH_ENGAGED:
+            w.engaged = True
+            return 1.0
+        return scale
+
+    def placement_error(self) -> tuple[float, float]:
+        """(metres, radians): how far the attacker's root is from the current move's start placement
+        relative to the defender's root, horizontally, and how far its heading is turned from it."""
+        if self.move is None:
+            return 0.0, 0.0
+        a, d = self.body(self.attacker).q, self.body(self.defender).q
+        x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
+        return math.hypot(x - a[0], y - a[1]), float(np.angle(np.exp(1j * (heading - a[3]))))
+
+    def _formed(self) -> float:
+        """The most formed of the move's tangles: max clip(writhe / goal, 0, 1) (0 without a move)."""
+        if self.move is None:
+            return 0.0
+        T = self._pair.T
+        return max((min(max(float(tangle_block(self.skeleton, T, t).sum()) / t.writhe, 0.0), 1.0)
+                    for t in self.move.tangles if abs(t.writhe) > 1e-9), default=0.0)
+
+    def _attack_tasks(self, w: Wrestler, body: BodyState) -> list[Task]:
+        """The attacker's own tasks: walk in to the start placement, then (ramping in as it is reached)
+        the move's tangles and grips; or, in IK mode, hold the tracked tangles' writhe."""
+        assert self.move is not None
+        if w.ik_mode:
+            return [WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items()]
+        tasks: list[Task] = []
+        scale = self.approach_scale()
+        if scale < 1.0:
+            d = self.body(self.defender).q
+            x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
+            root = RootTask(np.array([x, y]), heading)
+            tasks.append(root)
+            self._glide(w, body, *root.step(body.q, self.dt))
+        # Center and density step from the previous *commanded* values: stepped from the measured
+        # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
+        # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
+        # from the measured one, as in the paper: a commanded writhe running ahead would pull
+        # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
+        # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
+        # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
+        # before), so an attack begun from anywhere winds up as it always did.
+        attack: list[Task] = []
+        for tangle, measured in self.tangle_coordinates():
+            key = (tangle.attacker_chain, tangle.defender_chain)
+            if WritheTask.shape_gate(tangle, measured.writhe) == 0.0 or scale < 1.0:
+                w.commanded.pop(key, None)
+            previous = w.commanded.get(key, measured)
+            target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
+                              tangle.coordinates, self.dt)
+            w.commanded[key] = target
+            attack.append(WritheTask(tangle, target))
+        attack.extend(GripTask(grip) for grip in self.move.grips)
+        if scale >= 1.0:
+            tasks.extend(attack)
+        elif scale > 0.0:
+            tasks.extend(ScaledTask(task, scale) for task in attack)
+        return tasks
+
+    @staticmethod
+    def _glide(w: Wrestler, body: BodyState, step_xy: np.ndarray, turn: float) -> None:
+        """Planted feet glide with a commanded root motion (a walk): the anchors move with the root's
+        planar step ``step_xy`` (m) and turn ``turn`` (rad) about it."""
+        c, s = math.cos(turn), math.sin(turn)
+        rel = w.foot_anchors[..., :2] - body.q[:2]
+        w.foot_anchors[..., 0] = body.q[0] + step_xy[0] + c * rel[..., 0] - s * rel[..., 1]
+        w.foot_anchors[..., 1] = body.q[1] + step_xy[1] + s * rel[..., 0] + c * rel[..., 1]
 
     def tick(self) -> TickReport:
         """Advance one tick: attacker step, then defender step with the attacker's new pose."""
@@ -306,6 +381,8 @@ class Duel:
         reports = []
         for side, wrestler in ((0, self.attacker), (1, self.defender)):
             limits = [*self.limits, SupportLimit(self.wrestlers[wrestler].foot_anchors)]
+            if wrestler == self.attacker and self.approach_scale() < 1.0:
+                limits.append(UprightTrunk(self._flex_dofs))  # walking in: no folding in half
             self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler), limits,
                                            self.wrestlers[wrestler].solver, self.dt, self.settings)
             if report.failed:

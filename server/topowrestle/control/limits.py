@@ -141,6 +141,24 @@ class JointLimits(Limit):
 
 
 @dataclass
+class UprightTrunk(Limit):
+    """While the attacker walks in to its start placement: the spine's forward flexion (``dofs``, the
+    lumbar and thoracic flexion) stays at most ``max_flex`` rad per joint, so nothing folds the trunk
+    in half on the way (a bear hug was made bent 90° at the waist from a metre away). A joint found
+    beyond it may only straighten."""
+
+    dofs: tuple[int, ...]
+    max_flex: float = 0.3
+    name = "upright"
+
+    def box(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
+        lb, ub = np.full(ctx.dof, -np.inf), np.full(ctx.dof, np.inf)
+        k = list(self.dofs)
+        ub[k] = np.maximum(self.max_flex - ctx.me.q[k], 0.0)
+        return lb, ub
+
+
+@dataclass
 class WritheBound(Limit):
     """The σ bound |T_ij + ΔT_ij| ≤ σ over every segment pair of the two bodies (eq. 12, 17).
 

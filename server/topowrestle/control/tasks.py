@@ -130,6 +130,21 @@ class WritheTask(Task):
         return np.array([self.max_center_error, self.max_center_error, self.max_density_error])
 
 
+@dataclass
+class ScaledTask(Task):
+    """Another task with every weight multiplied by ``scale`` (≥ 0): how a move's tangles and grips
+    ramp in while the attacker reaches its start placement (``Duel``, "Walking in")."""
+
+    task: Task
+    scale: float
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        rows = self.task.rows(ctx)
+        if rows is None or self.scale <= 0.0:
+            return None
+        return TaskRows(rows.A, rows.b, rows.weight * self.scale)
+
+
 @dataclass(frozen=True)
 class Grip:
     """A contact a move asks for: the attacker's end effector ``hand`` (a name of
@@ -392,14 +407,17 @@ class RootTask(Task):
     max_turn: float = 2.5  # rad/s
     dofs: tuple[int, int, int] = field(default=(0, 1, 3))
 
-    def rows(self, ctx: StepContext) -> TaskRows:
-        q = ctx.me.q
+    def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+        """This tick's commanded root motion from ``q``: planar step (2,) m and turn (rad), speed-bounded."""
         step = np.asarray(self.target_xy, float) - q[[0, 1]]
-        reach = self.max_speed * ctx.dt
+        reach = self.max_speed * dt
         norm = float(np.linalg.norm(step))
         if norm > reach:
             step *= reach / norm
         turn = float(np.angle(np.exp(1j * (self.target_heading - q[3]))))
-        turn = float(np.clip(turn, -self.max_turn * ctx.dt, self.max_turn * ctx.dt))
+        return step, float(np.clip(turn, -self.max_turn * dt, self.max_turn * dt))
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        step, turn = self.step(ctx.me.q, ctx.dt)
         A = np.eye(ctx.dof)[list(self.dofs)]
         return TaskRows(A, np.array([step[0], step[1], turn]), np.full(3, self.weight))
