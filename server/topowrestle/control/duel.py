@@ -35,7 +35,9 @@ from topowrestle.control.tasks import (
     BalanceTask,
     DragTask,
     FootContactTask,
+    Grip,
     GripTask,
+    HeldGripTask,
     PostureTask,
     RootTask,
     ScaledTask,
@@ -63,6 +65,12 @@ STANCE_WEIGHT = 100.0
 APPROACH_NEAR = 0.10
 APPROACH_TURN = math.radians(15.0)
 APPROACH_ENGAGED = 0.25
+#: A grip counts as closed (the defender is then held by it, ``HeldGripTask``) within this many metres
+#: of closing, and lets go once pulled more than ``GRIP_RELEASE`` open.
+GRIP_CLOSED = 0.02
+GRIP_RELEASE = 0.08
+#: A held landmark is kept at least this far (m) beyond contact with the hand.
+GRIP_SKIN = 0.005
 
 
 def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
@@ -147,6 +155,10 @@ class Duel:
         self.move: Move | None = None
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.tick_count = 0
+        #: The grips closed on the defender (``GRIP_CLOSED``; let go beyond ``GRIP_RELEASE``): index into
+        #: ``move.grips`` → where the landmark was in the hand's frame when it closed (3,), m. The
+        #: defender's step keeps each landmark there (``HeldGripTask``).
+        self.held: dict[int, np.ndarray] = {}
         #: The defender's yielding (``Compliance``, the default): the attacker's step may press its arms
         #: and trunk a little, its own step gives way. None (``yielding=False``): a rigid defender, the
         #: paper's eq. 15–18 alone.
@@ -190,6 +202,7 @@ class Duel:
         self.move = move
         self.tracked = None
         self.wrestlers[attacker].engaged = False
+        self.held = {}
         self.set_ik_mode(False)
 
     @property
@@ -287,6 +300,9 @@ class Duel:
             w.foot_anchors[..., :2] += velocity * self.dt
         if wrestler == self.attacker and self.move is not None:
             tasks.extend(self._attack_tasks(w, body))  # (walking in moves the foot anchors: first)
+        if yielding is not None and self.move is not None:  # (a rigid defender is not held)
+            tasks.extend(HeldGripTask(self.move.grips[k], held, self._held_dofs(self.move.grips[k]))
+                         for k, held in sorted(self.held.items()))
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
         tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
         for drag in w.drags.values():
@@ -359,12 +375,43 @@ class Duel:
                               tangle.coordinates, self.dt)
             w.commanded[key] = target
             attack.append(WritheTask(tangle, target))
-        attack.extend(GripTask(grip) for grip in self.move.grips)
+        attack.extend(GripTask(grip, self.held.get(k)) for k, grip in enumerate(self.move.grips))
         if scale >= 1.0:
             tasks.extend(attack)
         elif scale > 0.0:
             tasks.extend(ScaledTask(task, scale) for task in attack)
         return tasks
+
+    def _held_dofs(self, grip: Grip) -> np.ndarray:
+        """(dof,) bool: the defender's joints a held grip moves — the gripped limb's own (to where it
+        meets the trunk), or for a trunk landmark (neck, head, chest) every joint but the root's."""
+        assert self.compliance is not None
+        s = self.skeleton.segment_index[grip.target]
+        own = self.compliance.chain_dofs[s]
+        if own.any():
+            return own
+        joints = np.ones(self.skeleton.dof, bool)
+        joints[:6] = False
+        return joints
+
+    def _update_held(self) -> None:
+        """Close the move's defender grips within ``GRIP_CLOSED`` of closing, let go those pulled more
+        than ``GRIP_RELEASE`` open (hands locked on the attacker's own hand hold nothing of the defender)."""
+        if self.move is None or not self.move.grips or self.compliance is None:
+            return
+        attacker, defender = self._pair.attacker.pose, self._pair.defender.pose
+        for k, grip in enumerate(self.move.grips):
+            if grip.own:
+                continue
+            reach = grip.reach(self.skeleton, attacker, defender)
+            if k not in self.held and reach <= GRIP_CLOSED and self.approach_scale() >= 1.0:
+                hand, rotation = HeldGripTask.hand_frame(self.skeleton, attacker, grip)
+                offset = rotation.T @ (grip.landmark(self.skeleton, defender) - hand)
+                # held at contact, never inside it (the clearance rows would fight the grip)
+                length = max(float(np.linalg.norm(offset)), 1e-9)
+                self.held[k] = offset * (max(length, grip.gap(self.skeleton) + GRIP_SKIN) / length)
+            elif reach > GRIP_RELEASE:
+                self.held.pop(k, None)
 
     @staticmethod
     def _glide(w: Wrestler, body: BodyState, step_xy: np.ndarray, turn: float) -> None:
@@ -388,6 +435,8 @@ class Duel:
             if report.failed:
                 self.wrestlers[wrestler].failures += 1
             reports.append(report)
+            if side == 0:
+                self._update_held()
         self.tick_count += 1
         return TickReport(self.tick_count, self.attacker, (reports[0], reports[1]), time.perf_counter() - started,
                           self.progress())

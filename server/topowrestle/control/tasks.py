@@ -200,6 +200,9 @@ class GripTask(Task):
     """
 
     grip: Grip
+    #: A grip closed on the defender (``Duel.held``): the landmark's place in the hand's frame (3,), m;
+    #: the hand then holds that relative place (the same one ``HeldGripTask`` keeps from the other side).
+    held: np.ndarray | None = None
     weight: float = 150.0
     reach: float = 0.22
     full: float = 0.10
@@ -215,10 +218,59 @@ class GripTask(Task):
         J = me.jacobian[h, 1]
         if self.grip.own:
             J = J - me.jacobian[skeleton.end_effectors[self.grip.target], 1]
-        toward = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose) - me.segments[h, 1]
+        landmark = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose)
+        if self.held is not None:  # closed on the defender: keep the hand where it holds the landmark
+            b = landmark - me.pose.frames[skeleton.segment_frames[h], :3, :3] @ self.held - me.segments[h, 1]
+            norm, reach = float(np.linalg.norm(b)), self.max_speed * ctx.dt
+            if norm > reach:
+                b *= reach / norm
+            return TaskRows(J, b, np.full(3, self.weight * ramp))
+        toward = landmark - me.segments[h, 1]
         toward /= max(float(np.linalg.norm(toward)), 1e-9)
         b = toward * float(np.clip(remaining, -self.max_speed * ctx.dt, self.max_speed * ctx.dt))
         return TaskRows(J, b, np.full(3, self.weight * ramp))
+
+
+@dataclass
+class HeldGripTask(Task):
+    """A closed grip holds the defender (its own step): the gripped landmark keeps its place in the
+    attacker's hand, so a hand that moves or turns carries the limb (a hammerlock folds the arm, an arm
+    drag pulls it, a front headlock pulls the head down).
+
+    ``held`` (3,) is where the landmark was in the hand's frame when the grip closed (``Duel.held``).
+    Rows: J_landmark x ≈ clip(h + R_hand·held − l, v·dt), l the landmark, h and R_hand the attacker's
+    hand point and frame (fixed in this step). J_landmark is the segment's point Jacobian at
+    ``fraction`` (the offset's own turning is left out: offsets are a few cm). The weight is below a
+    drag's 200, so a player's drag beats the grip; the Duel lets go of a grip pulled open by more than
+    ``GRIP_RELEASE``.
+    """
+
+    grip: Grip
+    held: np.ndarray
+    #: (dof,) bool: the joints the grip may move (a limb's own, up to the trunk: ``Compliance.chain_dofs``
+    #: of the gripped segment; all joints for a trunk landmark). None: every DOF.
+    dofs: np.ndarray | None = None
+    weight: float = 120.0
+    max_speed: float = 1.2  # m/s
+
+    @staticmethod
+    def hand_frame(skeleton: Skeleton, pose: Pose, grip: Grip) -> tuple[np.ndarray, np.ndarray]:
+        """The gripping hand's point (3,) and its segment's frame rotation (3, 3) on the attacker's pose."""
+        h = skeleton.end_effectors[grip.hand]
+        return pose.segments[h, 1], pose.frames[skeleton.segment_frames[h], :3, :3]
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        skeleton, me = ctx.skeleton, ctx.me
+        s = skeleton.segment_index[self.grip.target]
+        J = (1.0 - self.grip.fraction) * me.jacobian[s, 0] + self.grip.fraction * me.jacobian[s, 1]
+        if self.dofs is not None:  # a gripped arm moves at its own joints, not by hauling the body along
+            J = J * self.dofs
+        hand, rotation = self.hand_frame(skeleton, ctx.other.pose, self.grip)
+        error = hand + rotation @ self.held - self.grip.landmark(skeleton, me.pose)
+        norm, reach = float(np.linalg.norm(error)), self.max_speed * ctx.dt
+        if norm > reach:
+            error *= reach / norm
+        return TaskRows(J, error, np.full(3, self.weight))
 
 
 @dataclass
