@@ -36,7 +36,9 @@ def test_attacker_reaches_and_holds_the_hold_against_an_idle_defender(skeleton, 
     result = run_scenario(skeleton, move, [], TEN_SECONDS, ends=escape_rule(Settings()))
     for tangle in move.tangles:
         writhe = result.writhe[tangle_label(tangle)]
-        within = np.abs(writhe - tangle.writhe) <= 0.15
+        # within 0.15, or a quarter of a smaller goal (an absolute 0.15 would count a ±0.15 goal as
+        # "reached" at the untangled start)
+        within = np.abs(writhe - tangle.writhe) <= min(0.15, 0.25 * abs(tangle.writhe))
         first = int(np.argmax(within))
         assert within.any() and within[first:].all(), f"{tangle_label(tangle)} not reached, or not held"
         assert first < TEN_SECONDS - HZ  # reached with at least a second of holding left

@@ -33,6 +33,7 @@ from topowrestle.control.qp import DEFAULT_SOLVER, QPSolver, make_solver
 from topowrestle.control.step import StepReport, StepSettings, take_step
 from topowrestle.control.tasks import (
     BalanceTask,
+    DesignedPostureTask,
     DragTask,
     FootContactTask,
     Grip,
@@ -71,6 +72,15 @@ GRIP_CLOSED = 0.02
 GRIP_RELEASE = 0.08
 #: A held landmark is kept at least this far (m) beyond contact with the hand.
 GRIP_SKIN = 0.005
+#: Designed postures (``DesignedPostureTask``): the attacker's pull is off below ``SHAPE_FROM`` of its
+#: tangles' progress and full (weight ``SHAPE_WEIGHT``) from ``SHAPE_FULL``; the defender is held toward
+#: its designed posture in proportion to the attack's progress, up to ``HELD_WEIGHT`` (< a drag's 200).
+SHAPE_FROM = 0.6
+SHAPE_FULL = 0.9
+SHAPE_WEIGHT = 4.0
+HELD_WEIGHT = 30.0
+#: The attacker's trunk may flex this much (rad) beyond its designed posture's (``UprightTrunk``).
+FLEX_MARGIN = 0.1
 
 
 def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
@@ -159,6 +169,7 @@ class Duel:
         #: ``move.grips`` → where the landmark was in the hand's frame when it closed (3,), m. The
         #: defender's step keeps each landmark there (``HeldGripTask``).
         self.held: dict[int, np.ndarray] = {}
+        self._designed_cache: tuple[Move, tuple[np.ndarray, np.ndarray]] | None = None
         #: The defender's yielding (``Compliance``, the default): the attacker's step may press its arms
         #: and trunk a little, its own step gives way. None (``yielding=False``): a rigid defender, the
         #: paper's eq. 15–18 alone.
@@ -168,7 +179,7 @@ class Duel:
                                     CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
         index = {name: k for k, name in enumerate(skeleton.dof_names)}
-        self._flex_dofs = (index["lumbar_flex"], index["thorax_flex"])
+        self._flex_dofs = (index["root_pitch"], index["lumbar_flex"], index["thorax_flex"])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
         self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])
 
@@ -285,10 +296,10 @@ class Duel:
             # drags is free of that (escaping is the player's business).
             tasks.append(YieldTask(yielding, () if w.drags else self.tracked_tangles))
         forward, left, turn = w.walk
-        if yielding is not None and not (forward or left or turn):
+        if yielding is not None and not (forward or left or turn) and not w.drags:
             # A pressed defender gives way with its limbs and spine, not by turning or sliding on its
             # planted feet: without this a rear bear hug turned the idle defender's root 31° in 5 s.
-            # Below a drag's weight, so a dragged pelvis still moves.
+            # A defender the player drags is free of it (a kneel must reach its target).
             tasks.append(RootTask(body.q[:2].copy(), float(body.q[3]), weight=STANCE_WEIGHT))
         if forward or left or turn:
             heading = body.q[3]
@@ -300,6 +311,12 @@ class Duel:
             w.foot_anchors[..., :2] += velocity * self.dt
         if wrestler == self.attacker and self.move is not None:
             tasks.extend(self._attack_tasks(w, body))  # (walking in moves the foot anchors: first)
+        if wrestler == self.defender and self.move is not None and self.move.designed_posture is not None \
+                and yielding is not None and not w.drags:
+            # The hold on the defender: its passive posture goes toward the designed one as the attack
+            # progresses (a nelson raises the arms, a front headlock bends it forward); a drag drops it.
+            tasks.append(DesignedPostureTask(self._designed[1], self._attack_progress(), weight=HELD_WEIGHT,
+                                             gain=0.05))
         if yielding is not None and self.move is not None:  # (a rigid defender is not held)
             tasks.extend(HeldGripTask(self.move.grips[k], held, self._held_dofs(self.move.grips[k]))
                          for k, held in sorted(self.held.items()))
@@ -334,6 +351,26 @@ class Duel:
         a, d = self.body(self.attacker).q, self.body(self.defender).q
         x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
         return math.hypot(x - a[0], y - a[1]), float(np.angle(np.exp(1j * (heading - a[3]))))
+
+    @property
+    def _designed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current move's designed (attacker, defender) configurations (cached per move)."""
+        assert self.move is not None and self.move.designed_posture is not None
+        cached = self._designed_cache
+        if cached is None or cached[0] is not self.move:
+            cached = (self.move, self.move.designed_posture.configurations(self.skeleton))
+            self._designed_cache = cached
+        return cached[1]
+
+    def _attack_progress(self) -> float:
+        """Mean clip(writhe / goal, 0, 1) over the move's tangles — the whole hold, whatever step of it
+        is tracked (0 without any: with no tangles nothing is made, so nothing is shaped or held)."""
+        tangles = [t for t in (self.move.tangles if self.move is not None else ()) if abs(t.writhe) > 1e-9]
+        if not tangles:
+            return 0.0
+        T = self._pair.T
+        return sum(min(max(float(tangle_block(self.skeleton, T, t).sum()) / t.writhe, 0.0), 1.0)
+                   for t in tangles) / len(tangles)
 
     def _formed(self) -> float:
         """The most formed of the move's tangles: max clip(writhe / goal, 0, 1) (0 without a move)."""
@@ -376,6 +413,10 @@ class Duel:
             w.commanded[key] = target
             attack.append(WritheTask(tangle, target))
         attack.extend(GripTask(grip, self.held.get(k)) for k, grip in enumerate(self.move.grips))
+        if self.move.designed_posture is not None:
+            # The shape of the hold, once topology has made it: off until the tangles are mostly there.
+            gate = min(1.0, max(0.0, (self._attack_progress() - SHAPE_FROM) / (SHAPE_FULL - SHAPE_FROM)))
+            attack.append(DesignedPostureTask(self._designed[0], gate, weight=SHAPE_WEIGHT))
         if scale >= 1.0:
             tasks.extend(attack)
         elif scale > 0.0:
@@ -393,6 +434,14 @@ class Duel:
         joints = np.ones(self.skeleton.dof, bool)
         joints[:6] = False
         return joints
+
+    def _upright(self) -> UprightTrunk:
+        """The attacker's trunk bound (``UprightTrunk``): 0.3 rad per flexion DOF, or the designed
+        posture's own flexion plus ``FLEX_MARGIN`` where it bends further (a hold drawn bent over)."""
+        if self.move is None or self.move.designed_posture is None:
+            return UprightTrunk(self._flex_dofs)
+        designed = self._designed[0]
+        return UprightTrunk(self._flex_dofs, bounds=tuple(float(designed[k]) + FLEX_MARGIN for k in self._flex_dofs))
 
     def _update_held(self) -> None:
         """Close the move's defender grips within ``GRIP_CLOSED`` of closing, let go those pulled more
@@ -428,8 +477,8 @@ class Duel:
         reports = []
         for side, wrestler in ((0, self.attacker), (1, self.defender)):
             limits = [*self.limits, SupportLimit(self.wrestlers[wrestler].foot_anchors)]
-            if wrestler == self.attacker and self.approach_scale() < 1.0:
-                limits.append(UprightTrunk(self._flex_dofs))  # walking in: no folding in half
+            if wrestler == self.attacker and self.move is not None:
+                limits.append(self._upright())  # no folding in half, walking in or holding
             self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler), limits,
                                            self.wrestlers[wrestler].solver, self.dt, self.settings)
             if report.failed:

@@ -142,19 +142,23 @@ class JointLimits(Limit):
 
 @dataclass
 class UprightTrunk(Limit):
-    """While the attacker walks in to its start placement: the spine's forward flexion (``dofs``, the
-    lumbar and thoracic flexion) stays at most ``max_flex`` rad per joint, so nothing folds the trunk
-    in half on the way (a bear hug was made bent 90° at the waist from a metre away). A joint found
-    beyond it may only straighten."""
+    """The attacker's trunk stays up: the forward flexion of ``dofs`` (the pelvis's pitch, the lumbar
+    and thoracic flexion) stays at most ``max_flex`` rad each — or, per DOF, ``bounds`` (the designed
+    posture's own flexion plus a margin, when it bends further) — so nothing folds the trunk in half:
+    not on the way to the start placement (a bear hug was made bent 90° at the waist from a metre
+    away), nor diving after a defender who ducks out of the hold (the attacker of a rear choke folded
+    68° at the waist to follow a kneeling defender down). A joint found beyond it may only straighten."""
 
     dofs: tuple[int, ...]
     max_flex: float = 0.3
+    bounds: tuple[float, ...] | None = None
     name = "upright"
 
     def box(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
         lb, ub = np.full(ctx.dof, -np.inf), np.full(ctx.dof, np.inf)
         k = list(self.dofs)
-        ub[k] = np.maximum(self.max_flex - ctx.me.q[k], 0.0)
+        bound = self.max_flex if self.bounds is None else np.maximum(self.max_flex, self.bounds)
+        ub[k] = np.maximum(bound - ctx.me.q[k], 0.0)
         return lb, ub
 
 

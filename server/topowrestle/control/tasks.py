@@ -342,6 +342,30 @@ class PostureTask(Task):
 
 
 @dataclass
+class DesignedPostureTask(Task):
+    """Pull toward a move's designed posture (``designed_posture``, paper §4.3): x_k ≈ ``gain``·(q*_k −
+    q_k) over the posture DOFs (pelvis pitch and roll, every joint), weight ``weight``·``scale``.
+
+    The attacker's copy is gated by its tangles' progress (``Duel``: nothing until the writhe is mostly
+    there), so topology makes the hold and the posture only shapes it; the defender's copy is the hold
+    on the defender ("held" toward the designed defender posture as the attack progresses), below a
+    drag's weight and dropped while the player drags. ``reference`` (dof,) a configuration (its root x,
+    y, z and yaw unused)."""
+
+    reference: np.ndarray
+    scale: float
+    weight: float = 4.0
+    gain: float = 0.08
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        if self.scale <= 0.0:
+            return None
+        dofs = ctx.skeleton.posture_dofs
+        b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
+        return TaskRows(ctx.skeleton.posture_selector, b, np.full(len(dofs), self.weight * self.scale))
+
+
+@dataclass
 class FootContactTask(Task):
     """Planted feet stay put: both endpoints of each foot segment track their anchors (world, m).
 
