@@ -158,7 +158,7 @@ def test_at_a_start_placement_the_untangled_state_offers_that_relations_attacks(
         assert fsm.progress(name, writhe_of(skeleton, q_att, q_def)) < 0.1
 
 
-@pytest.mark.parametrize("first, second", [("hammerlock", "rear_choke")])
+@pytest.mark.parametrize("first, second", [("hammerlock", "full_nelson")])
 def test_switching_moves_mid_way_keeps_the_shared_tangle(skeleton, fsm, first, second):
     """Attack with ``first`` along the FSM (tracking ``next_tangles``) until the state it stands in is
     also on ``second``'s way with the shared tangle well formed, switch, and finish ``second``."""

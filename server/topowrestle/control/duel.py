@@ -436,12 +436,13 @@ class Duel:
         return joints
 
     def _upright(self) -> UprightTrunk:
-        """The attacker's trunk bound (``UprightTrunk``): 0.3 rad per flexion DOF, or the designed
-        posture's own flexion plus ``FLEX_MARGIN`` where it bends further (a hold drawn bent over)."""
+        """The attacker's trunk bound (``UprightTrunk``): ±0.3 rad per flexion DOF, or the designed
+        posture's own flexion ± ``FLEX_MARGIN`` where it bends further (a hold drawn bent over)."""
         if self.move is None or self.move.designed_posture is None:
             return UprightTrunk(self._flex_dofs)
         designed = self._designed[0]
-        return UprightTrunk(self._flex_dofs, bounds=tuple(float(designed[k]) + FLEX_MARGIN for k in self._flex_dofs))
+        return UprightTrunk(self._flex_dofs, bounds=tuple(float(designed[k]) for k in self._flex_dofs),
+                            margin=FLEX_MARGIN)
 
     def _update_held(self) -> None:
         """Close the move's defender grips within ``GRIP_CLOSED`` of closing, let go those pulled more

@@ -142,23 +142,31 @@ class JointLimits(Limit):
 
 @dataclass
 class UprightTrunk(Limit):
-    """The attacker's trunk stays up: the forward flexion of ``dofs`` (the pelvis's pitch, the lumbar
-    and thoracic flexion) stays at most ``max_flex`` rad each — or, per DOF, ``bounds`` (the designed
-    posture's own flexion plus a margin, when it bends further) — so nothing folds the trunk in half:
+    """The attacker's trunk stays up: the flexion of ``dofs`` (the pelvis's pitch, the lumbar and
+    thoracic flexion) stays within ± ``max_flex`` rad each — widened, per DOF, to the designed posture's
+    own value ± ``margin`` when it bends further — so nothing folds the trunk in half, forward or back:
     not on the way to the start placement (a bear hug was made bent 90° at the waist from a metre
     away), nor diving after a defender who ducks out of the hold (the attacker of a rear choke folded
     68° at the waist to follow a kneeling defender down). A joint found beyond it may only straighten."""
 
     dofs: tuple[int, ...]
     max_flex: float = 0.3
+    #: The designed posture's values of ``dofs`` (a hold drawn bent): the range widens to ± ``margin`` of them.
     bounds: tuple[float, ...] | None = None
+    margin: float = 0.1
     name = "upright"
 
     def box(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
         lb, ub = np.full(ctx.dof, -np.inf), np.full(ctx.dof, np.inf)
         k = list(self.dofs)
-        bound = self.max_flex if self.bounds is None else np.maximum(self.max_flex, self.bounds)
-        ub[k] = np.maximum(bound - ctx.me.q[k], 0.0)
+        q = ctx.me.q[k]
+        if self.bounds is None:
+            upper, lower = np.full(len(k), self.max_flex), np.full(len(k), -self.max_flex)
+        else:
+            upper = np.maximum(self.max_flex, np.asarray(self.bounds) + self.margin)
+            lower = np.minimum(-self.max_flex, np.asarray(self.bounds) - self.margin)
+        ub[k] = np.maximum(upper - q, 0.0)
+        lb[k] = np.minimum(lower - q, 0.0)
         return lb, ub
 
 
