@@ -111,6 +111,54 @@ def _cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_shapes(args: argparse.Namespace) -> int:
+    import json
+
+    from topowrestle.control.moves import MoveError, load_moves
+    from topowrestle.control.shapes import check_shape_frames
+    from topowrestle.control.simulate import idle_hold, last_frames
+
+    if args.move is not None:
+        loaded = _move_argument(args.move, "shapes")
+        if loaded is None:
+            return 2
+        skeleton, move, move_path = loaded
+        runs = [(move, move_path)]
+    else:
+        from topowrestle.body import load_skeleton
+
+        skeleton = load_skeleton()
+        try:
+            runs = [(m, None) for m in load_moves(skeleton).values()]
+        except MoveError as exc:
+            print(f"topowrestle shapes: {exc}", file=sys.stderr)
+            return 2
+    dt = 1.0 / args.hz
+    report, all_pass = [], True
+    for move, move_path in runs:
+        if not move.shape:
+            report.append({"move": move.name, "ticks": args.ticks, "checks": []})
+            if not args.json:
+                print(f"{move.name}: no shape checks")
+            continue
+        frames = last_frames(idle_hold(skeleton, move, args.ticks, dt, move_path))
+        results = check_shape_frames(skeleton, move, frames)
+        passed = sum(r.passed for r in results)
+        all_pass &= passed == len(results)
+        report.append({"move": move.name, "ticks": args.ticks, "checks": [r.to_dict() for r in results]})
+        if args.json:
+            continue
+        print(f"{move.name}: {passed}/{len(results)} checks pass (every frame of the last {len(frames)} of "
+              f"{args.ticks} ticks, idle defender)")
+        for r in results:
+            unit = "°" if r.unit == "deg" else " cm"
+            failing = f", fails on {r.failed_frames}/{r.frames} frames" if r.failed_frames else ""
+            print(f"  {'pass' if r.passed else 'FAIL'}  {r.says}: {r.measured:+.1f}{unit} (needs {r.needed}{failing})")
+    if args.json:
+        print(json.dumps(report, indent=1))
+    return 0 if all_pass else 1
+
+
 def _cmd_sim(args: argparse.Namespace) -> int:
     import json
 
@@ -236,6 +284,17 @@ def build_parser() -> argparse.ArgumentParser:
                         help="tick rate, Hz (default: %(default)s)")
     render.add_argument("-o", "--out", metavar="FILE.png", help="where to write (default: NAME.png here)")
     render.set_defaults(func=_cmd_render)
+
+    shapes = sub.add_parser("shapes", help="check what moves' simulated holds look like (their shape checks)")
+    shapes.add_argument("--move", metavar="NAME|PATH",
+                        help="a built-in move's name, or a move file's path (default: every built-in move)")
+    shapes.add_argument("--ticks", type=_bounded(int, 1, 1_000_000), default=600,
+                        help="ticks simulated against an idle defender; the checks must hold on every frame of "
+                             "the last second (default: %(default)s)")
+    shapes.add_argument("--hz", type=_bounded(float, 1.0, 1000.0), default=60.0,
+                        help="tick rate, Hz (default: %(default)s)")
+    shapes.add_argument("--json", action="store_true", help="print the results as JSON")
+    shapes.set_defaults(func=_cmd_shapes)
 
     bench = sub.add_parser("bench", help="run the benchmarks and print their figures")
     bench.add_argument("--quick", action="store_true", help="fewer repetitions (a smoke run)")

@@ -36,7 +36,7 @@ import numpy as np
 
 from topowrestle.body import Skeleton
 from topowrestle.control.moves import Move
-from topowrestle.control.simulate import run_scenario
+from topowrestle.control.simulate import idle_hold
 
 #: Pixels per metre (every picture uses the same scale so they compare).
 PX_PER_M = 170.0
@@ -68,9 +68,9 @@ VIEW_LABELS = {"front": "FRONT (FACING THE DEFENDER)", "side": "SIDE (DEFENDER'S
 
 def render_hold(skeleton: Skeleton, move: Move, ticks: int = 600, dt: float = 1 / 60,
                 move_path: str | None = None) -> np.ndarray:
-    """Simulate ``move`` against an idle defender for ``ticks`` ticks (``run_scenario``, the ``sim``
+    """Simulate ``move`` against an idle defender for ``ticks`` ticks (``simulate.idle_hold``, the ``sim``
     command's scenario) and draw both wrestlers' final poses: (H, W, 3) uint8, size ``IMAGE_SIZE``."""
-    result = run_scenario(skeleton, move, [], ticks, dt=dt, record=True, move_path=move_path)
+    result = idle_hold(skeleton, move, ticks, dt, move_path)
     q_att, q_def = (np.asarray(q, float) for q in result.records[-1]["q"])
     subtitle = f"{move.name}: {ticks} ticks ({ticks * dt:.1f} s) against an idle defender"
     return render_views(skeleton, q_att, q_def, move.display_name, subtitle)

@@ -13,7 +13,7 @@ from functools import cache
 import numpy as np
 
 from topowrestle import kernels
-from topowrestle.body import Skeleton
+from topowrestle.body import Pose, Skeleton
 
 _EPS = 1e-12
 
@@ -148,3 +148,14 @@ def self_clearance_pairs(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray]:
     i.setflags(write=False)
     j.setflags(write=False)
     return i, j
+
+
+def segment_point(skeleton: Skeleton, pose: Pose, segment: int, fraction: float,
+                  offset: np.ndarray | tuple[float, float, float] = (0.0, 0.0, 0.0)) -> np.ndarray:
+    """World position (3,) of a landmark on ``pose``: the point at ``fraction`` along
+    segment ``segment`` (an index; start → end) plus ``offset`` (metres) in the frame that segment is
+    attached to (at rest x forward, y to the wrestler's left, z up). A grip's target
+    (``tasks.Grip.landmark``) and a shape check's body part (``shapes``) are both such points."""
+    a, b = pose.segments[segment]
+    rotation = pose.frames[skeleton.segment_frames[segment], :3, :3]
+    return (1.0 - fraction) * a + fraction * b + rotation @ np.asarray(offset, float)

@@ -40,6 +40,7 @@ from topowrestle.control.move_format import (
 )
 from topowrestle.control.placement import Placement
 from topowrestle.control.postures import DesignedPosture, PostureError, parse_designed_posture, posture_goals
+from topowrestle.control.shapes import ShapeCheck, ShapeError, parse_shape
 from topowrestle.control.tasks import Grip, Tangle
 
 MOVES_DIR = SHARED_DIR / "moves"
@@ -62,6 +63,8 @@ class Move:
     grips: tuple[Grip, ...] = ()  # contacts tracked beside the tangles (``GripTask``)
     #: The keyframe the tangles' goals were measured on (None: the goals were typed).
     designed_posture: DesignedPosture | None = None
+    #: Geometric checks of what the hold must look like (``control/shapes.py``); () when the file has none.
+    shape: tuple[ShapeCheck, ...] = ()
 
     def to_dict(self) -> dict:
         """The move file's fields (``counter`` only when true; with a designed posture the tangles name
@@ -85,6 +88,7 @@ class Move:
                 for t in self.tangles
             ],
             **({"grips": [_grip_dict(g) for g in self.grips]} if self.grips else {}),
+            **({"shape": [c.to_dict() for c in self.shape]} if self.shape else {}),
         }
         if self.counter:
             data["counter"] = True
@@ -155,8 +159,12 @@ def parse_move(data: dict, skeleton: Skeleton) -> Move:
     counter = data.get("counter", False)
     if not isinstance(counter, bool):
         raise MoveError(f"counter must be true or false, got {counter!r}")
+    try:
+        shape = parse_shape(data.get("shape", []))
+    except ShapeError as exc:
+        raise MoveError(str(exc)) from exc
     return Move(name, display.strip(), placement, tuple(tangles), description, counter,
-                _parse_grips(data, skeleton), designed)
+                _parse_grips(data, skeleton), designed, shape)
 
 
 MAX_GRIPS = 4

@@ -236,6 +236,19 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
                           events, move_path)
 
 
+def idle_hold(skeleton: Skeleton, move: Move, ticks: int = 600, dt: float = 1 / 60,
+              move_path: str | None = None) -> ScenarioResult:
+    """The move's hold against an idle defender, recorded (``records``: tick 0 … ``ticks``): the
+    scenario ``topowrestle render`` draws and ``topowrestle shapes`` checks."""
+    return run_scenario(skeleton, move, [], ticks, dt=dt, record=True, move_path=move_path)
+
+
+def last_frames(result: ScenarioResult, seconds: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(q_attacker, q_defender) of a recorded scenario's last ``seconds`` (at least its last tick)."""
+    count = max(1, round(seconds / result.dt))
+    return [(np.asarray(r["q"][0], float), np.asarray(r["q"][1], float)) for r in result.records[-count:]]
+
+
 def write_record(path: Path, skeleton: Skeleton, result: ScenarioResult) -> None:
     """Write a scenario's per-tick configurations (format in this module's docstring)."""
     doc = {"format": "topowrestle-record", "version": 1, "dt": result.dt, "dof_names": list(skeleton.dof_names),

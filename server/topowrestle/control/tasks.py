@@ -18,6 +18,7 @@ import numpy as np
 
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
+from topowrestle.control.geometry import segment_point
 from topowrestle.control.limits import Compliance
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, topology_coordinates_and_gradient
 
@@ -150,10 +151,7 @@ class Grip:
         """World position (3,) of the landmark on ``pose`` (the body it belongs to)."""
         if self.own:
             return pose.segments[skeleton.end_effectors[self.target], 1]
-        s = skeleton.segment_index[self.target]
-        a, b = pose.segments[s]
-        rotation = pose.frames[skeleton.segment_frames[s], :3, :3]
-        return (1.0 - self.fraction) * a + self.fraction * b + rotation @ np.asarray(self.offset, float)
+        return segment_point(skeleton, pose, skeleton.segment_index[self.target], self.fraction, self.offset)
 
     def gap(self, skeleton: Skeleton) -> float:
         """Distance (m) between the hand's point and the landmark when the grip is closed: the hand's
