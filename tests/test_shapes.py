@@ -77,6 +77,15 @@ def test_near_measures_surface_gaps_and_passes_within_its_bound(skeleton):
     assert spot.needed == "≤ 11 cm" and spot.unit == "cm"
 
 
+def test_apart_is_the_same_gap_kept_open(skeleton):
+    q_def = skeleton.neutral()
+    check = {"check": "apart", "part": {"attacker": "trunk"}, "from": {"defender": "trunk"}, "by_cm": 10}
+    close, far = one(skeleton, check, q_of(skeleton, -0.30), q_def), one(skeleton, check, q_of(skeleton, -0.60), q_def)
+    assert not close.passed and close.measured == pytest.approx(4.0, abs=0.01)
+    assert far.passed and far.measured == pytest.approx(34.0, abs=0.01) and far.needed == "≥ 10 cm"
+    assert parse_check({**check, "says": "x"}).to_dict() == {**check, "says": "x"}
+
+
 def test_near_between_the_attackers_own_hands(skeleton):
     q_def = skeleton.neutral()
     apart = q_of(skeleton, -0.5)
@@ -185,6 +194,8 @@ def test_frames_pass_only_if_every_frame_passes_and_report_the_worst(skeleton):
      "shape[0].within_cm must be a finite number"),
     ({"check": "near", "part": {"attacker": "head"}, "to": {"defender": "neck"}, "within_cm": 900, "says": "x"},
      "shape[0].within_cm must lie in"),
+    ({"check": "apart", "part": {"attacker": "head"}, "to": {"defender": "neck"}, "by_cm": 3, "says": "x"},
+     "needs ['from']"),
     ({"check": "side", "part": {"attacker": "head"}, "is": "beside", "of": {"defender": "neck"}, "by_cm": 0,
       "says": "x"}, "shape[0].is must be one of"),
     ({"check": "side", "part": {"attacker": "head"}, "is": "above", "of": {"defender": "neck"}, "by_cm": 5,
@@ -226,5 +237,5 @@ def test_the_served_format_lists_the_vocabulary(skeleton):
     shape = spec(skeleton)["shape"]
     assert set(shape["parts"]) == set(LANDMARKS)
     assert "throat" in shape["point_parts"] and "left_arm" in shape["capsule_parts"]
-    assert shape["kinds"] == ["near", "side", "between", "angle"]
+    assert shape["kinds"] == ["near", "apart", "side", "between", "angle"]
     assert json.loads(json.dumps(shape)) == shape

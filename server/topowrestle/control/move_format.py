@@ -97,7 +97,7 @@ LANDMARKS: dict[str, tuple[tuple[str, float, tuple[float, float, float]], ...]] 
     }.items()},
 }
 #: The check kinds and what each needs (documented in shared/moves/README.md, "Shape checks").
-SHAPE_KINDS = ("near", "side", "between", "angle")
+SHAPE_KINDS = ("near", "apart", "side", "between", "angle")
 #: ``side`` directions, in the defender's heading frame (its facing direction on the floor, its left, up).
 SIDE_DIRECTIONS = ("in_front_of", "behind", "left_of", "right_of", "above", "below")
 #: ``angle`` measures of a capsule part (degrees): ``elevation`` of its first segment from hanging straight

@@ -13,6 +13,8 @@ Kinds (distances in cm, angles in degrees; all measured on one pair of configura
 * ``near`` — the gap between ``part`` and ``to``: between surfaces for capsule parts (a limb, the
   head, the trunk: axis distance minus the segments' radii), to the spot itself for point parts (the
   throat, the back of the neck). Negative: pressed in. Passes when ≤ ``within_cm``.
+* ``apart`` — the same gap between ``part`` and ``from``; passes when ≥ ``by_cm`` (a part kept off
+  another: the choking forearm off the face).
 * ``side`` — how far ``part`` is ``is`` (``behind``, ``above``, …) ``of`` the other part, along that
   direction of the **defender's heading frame** (its facing direction on the floor, its left, world
   up). Capsule parts count at their middle. Passes when ≥ ``by_cm`` (and ≤ ``at_most_cm`` if given).
@@ -59,6 +61,7 @@ ROLES = ("attacker", "defender")
 #: Keys each kind takes (beside ``check`` and ``says``); the ones without a default are required.
 _KEYS = {
     "near": ({"part", "to", "within_cm"}, set()),
+    "apart": ({"part", "from", "by_cm"}, set()),
     "side": ({"part", "is", "of", "by_cm"}, {"at_most_cm"}),
     "between": ({"part", "gap"}, {"within_cm"}),
     "angle": ({"part", "measure"}, {"at_least_deg", "at_most_deg"}),
@@ -91,7 +94,7 @@ class PartRef:
 @dataclass(frozen=True)
 class ShapeCheck:
     """One parsed check. ``lo`` ≤ measured ≤ ``hi`` passes (±inf: unbounded); ``unit`` "cm" or "deg".
-    ``other`` is the second part (``near`` / ``side``), ``direction`` the ``side`` direction,
+    ``other`` is the second part (``near``, ``apart``, ``side``), ``direction`` the ``side`` direction,
     ``measure`` the ``angle`` measure, ``gap`` the side ("left" / "right") of a ``between`` gap."""
 
     kind: str
@@ -113,6 +116,8 @@ class ShapeCheck:
         data: dict = {"check": self.kind, "part": self.part.to_dict()}
         if self.kind == "near":
             data |= {"to": self.other.to_dict() if self.other else {}, "within_cm": self.hi}
+        elif self.kind == "apart":
+            data |= {"from": self.other.to_dict() if self.other else {}, "by_cm": self.lo}
         elif self.kind == "side":
             data |= {"is": self.direction, "of": self.other.to_dict() if self.other else {}, "by_cm": self.lo}
             if math.isfinite(self.hi):
@@ -214,6 +219,9 @@ def parse_check(raw: object, where: str = "shape[0]") -> ShapeCheck:
     if kind == "near":
         return ShapeCheck(kind, says.strip(), part, -inf, _number(raw, "within_cm", where, SHAPE_CM),
                           other=_part(raw["to"], f"{where}.to"))
+    if kind == "apart":
+        return ShapeCheck(kind, says.strip(), part, _number(raw, "by_cm", where, SHAPE_CM), inf,
+                          other=_part(raw["from"], f"{where}.from"))
     if kind == "side":
         lo = _number(raw, "by_cm", where, SHAPE_CM)
         hi = _number(raw, "at_most_cm", where, SHAPE_CM) if "at_most_cm" in raw else inf
@@ -379,7 +387,7 @@ def _measure(skeleton: Skeleton, check: ShapeCheck, bodies: _Bodies) -> float:
         return 100.0 * _between(skeleton, part[0], bodies.poses[_other_role(check.part.role)], check.gap)
     assert check.other is not None
     other = part_points(skeleton, bodies.poses[check.other.role], check.other.name)
-    if check.kind == "near":
+    if check.kind in ("near", "apart"):
         return 100.0 * _gap(part, other)
     return 100.0 * float((_centre(part[0]) - _centre(other[0])) @ bodies.frame[check.direction])
 
