@@ -77,6 +77,29 @@ def test_near_measures_surface_gaps_and_passes_within_its_bound(skeleton):
     assert spot.needed == "≤ 11 cm" and spot.unit == "cm"
 
 
+def test_near_a_spot_is_measured_to_the_nearest_point_of_a_limb(skeleton):
+    """A spot beside the middle of a limb is as far as its perpendicular distance, in either order (a
+    degenerate segment given second to segment_distances is not projected: the spot goes first)."""
+    q_def = skeleton.neutral()
+    q_att = q_of(skeleton, -0.5)
+    pose = skeleton.pose(q_def)
+    mid = pose.segments[skeleton.segment_index["upperarm_l"]].mean(axis=0)
+    elbow = part_points(skeleton, pose, "left_elbow")[0][0]
+    forward = {"check": "near", "part": {"defender": "left_upper_arm"}, "to": {"defender": "left_elbow"},
+               "within_cm": 1}
+    backward = {"check": "near", "part": {"defender": "left_elbow"}, "to": {"defender": "left_upper_arm"},
+                "within_cm": 1}
+    # The elbow is the upper arm's end: −5 cm (inside the capsule by its radius) either way.
+    assert one(skeleton, forward, q_att, q_def).measured == pytest.approx(-5.0, abs=1e-6)
+    assert one(skeleton, backward, q_att, q_def).measured == pytest.approx(-5.0, abs=1e-6)
+    # The shoulder spot (the upper arm's start) to the forearm: the upper arm's length minus the
+    # forearm's radius, whichever end of the forearm lies nearest (its start, the elbow).
+    far = {"check": "near", "part": {"defender": "left_forearm"}, "to": {"defender": "left_shoulder"},
+           "within_cm": 1}
+    assert one(skeleton, far, q_att, q_def).measured == pytest.approx(30.0 - 4.0, abs=1e-6)
+    assert np.linalg.norm(mid - elbow) == pytest.approx(0.15)
+
+
 def test_apart_is_the_same_gap_kept_open(skeleton):
     q_def = skeleton.neutral()
     check = {"check": "apart", "part": {"attacker": "trunk"}, "from": {"defender": "trunk"}, "by_cm": 10}

@@ -311,6 +311,8 @@ def _centre(points: np.ndarray) -> np.ndarray:
 
 def _gap(a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]) -> float:
     """Smallest surface gap (m) between two parts ((points, radii) each)."""
+    if len(b[0]) == 1:  # a spot goes first: segment_distances clamps a degenerate a→b, not c→d
+        a, b = b, a
     (pa, ra), (pb, rb) = a, b
     a0, a1 = _pieces(pa)
     b0, b1 = _pieces(pb)
