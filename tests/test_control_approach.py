@@ -8,6 +8,7 @@ import pytest
 
 from topowrestle.control.duel import APPROACH_NEAR, APPROACH_TURN, Duel
 from topowrestle.control.limits import UprightTrunk
+from topowrestle.control.simulate import start_configurations
 from topowrestle.control.tasks import tangle_block
 
 pytestmark = [pytest.mark.unit, pytest.mark.slow]
@@ -34,6 +35,11 @@ def test_the_attacker_reaches_its_placement_before_it_wraps(skeleton, moves, nam
     duel = far_start(skeleton, move, turned=turned)
     flex = [skeleton.dof_names.index(n) for n in ("lumbar_flex", "thorax_flex")]
     assert duel.placement_error()[0] > 0.5 and duel.approach_scale() == 0.0
+    # What standing at the placement itself gives (the bodies close, nothing wrapped yet): the wrap
+    # "rises" once the attack's progress (the mean over its tangles) is 0.15 beyond that.
+    at_start = Duel(skeleton, *start_configurations(skeleton, move))
+    at_start.set_roles(0, move)
+    baseline = at_start.progress()
     reached, rose, worst_flex = None, None, 0.0
     for k in range(4 * HZ):
         duel.tick()
@@ -42,8 +48,7 @@ def test_the_attacker_reaches_its_placement_before_it_wraps(skeleton, moves, nam
             worst_flex = max(worst_flex, float(duel.q(0)[flex].max()))
             if error <= APPROACH_NEAR and abs(turn) <= APPROACH_TURN:
                 reached = k
-        writhe = max(abs(tangle_block(skeleton, duel.pair.T, t).sum() / t.writhe) for t in move.tangles)
-        if rose is None and writhe > 0.15:
+        if rose is None and duel.progress() - baseline > 0.15:
             rose = k
     assert reached is not None and rose is not None
     assert reached < rose, f"the writhe rose at tick {rose}, the placement was reached at tick {reached}"
