@@ -296,10 +296,11 @@ class Duel:
             # drags is free of that (escaping is the player's business).
             tasks.append(YieldTask(yielding, () if w.drags else self.tracked_tangles))
         forward, left, turn = w.walk
-        if yielding is not None and not (forward or left or turn) and not w.drags:
+        if yielding is not None and not (forward or left or turn):
             # A pressed defender gives way with its limbs and spine, not by turning or sliding on its
             # planted feet: without this a rear bear hug turned the idle defender's root 31° in 5 s.
-            # A defender the player drags is free of it (a kneel must reach its target).
+            # Below a drag's weight, so a dragged pelvis still moves (and kept while dragged: without it
+            # a kneeling defender's knees crept 2 mm into the floor in the arm drag).
             tasks.append(RootTask(body.q[:2].copy(), float(body.q[3]), weight=STANCE_WEIGHT))
         if forward or left or turn:
             heading = body.q[3]
