@@ -289,7 +289,9 @@ class Duel:
     def _tasks(self, wrestler: int) -> list[Task]:
         w = self.wrestlers[wrestler]
         body = self.body(wrestler)
-        yielding = self.compliance if wrestler == self.defender else None
+        # Only under an attack: in free play nobody presses, and both wrestlers are alike (a stance hold
+        # on one of them made it settle ~100× slower than the other after a placement).
+        yielding = self.compliance if wrestler == self.defender and self.move is not None else None
         tasks: list[Task] = [PostureTask(w.posture, compliance=yielding), SeparationTask(compliance=yielding)]
         if yielding is not None:
             # A defender nobody steers keeps the attack's tangles while it gives way; one the player

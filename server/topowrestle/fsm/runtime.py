@@ -28,6 +28,9 @@ from topowrestle.control.tasks import Tangle
 from topowrestle.fsm.nodes import Edge, Node
 from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm, stored_move_fields
 
+#: A tangle at this fraction of its goal writhe is held: the attacker keeps tracking it (``Fsm._next``).
+FORMED = 0.5
+
 
 @dataclass(frozen=True)
 class Location:
@@ -57,28 +60,35 @@ class Where:
 
 @dataclass(frozen=True)
 class _Position:
-    """Where a tangle list stands on one move's path: the nearest of its nodes ``i`` (local index), the
-    next node ``j`` toward the designed state (None once there) with that edge's ``targets``, and the
-    fraction ``f`` ∈ [0, 1] of the way from i to j."""
+    """Where a tangle list stands on one move's path: the path edge it projects on, from node ``i``
+    (local index) to the next node ``j`` toward the designed state (None once there) with that edge's
+    ``targets``, the fraction ``f`` ∈ [0, 1] of the way from i to j, and the ``nearest`` node (L∞)."""
 
     path: _MovePath
     i: int
     j: int | None
     targets: tuple[int, ...]
     f: float
+    nearest: int
 
 
 @dataclass(frozen=True)
 class _MovePath:
     """One move's part of the machine: its nodes (global indices), their tangle lists (k, n_routes²),
-    hops from the untangled node and to the designed node, and per local node the edges that lead one
-    hop closer to the designed state: (j, targets, edge vector L_j − L_i, its squared norm)."""
+    hops from the untangled node and to the designed node, and the E edges that lead one hop closer to
+    the designed state: their start and end (local), targets, vectors L_end − L_start (E, n_routes²) and
+    squared norms (E,)."""
 
     nodes: np.ndarray
     lists: np.ndarray
     from_start: np.ndarray
     to_goal: np.ndarray
-    ahead: dict[int, list[tuple[int, tuple[int, ...], np.ndarray, float]]]
+    own: np.ndarray
+    edge_start: np.ndarray
+    edge_end: np.ndarray
+    edge_targets: tuple[tuple[int, ...], ...]
+    edge_vector: np.ndarray
+    edge_norm2: np.ndarray
 
 
 def _hops(n: int, edges: list[tuple[int, int]], source: int) -> np.ndarray:
@@ -154,13 +164,31 @@ class Fsm:
         start = next(k for k, nid in enumerate(local_ids) if self.nodes[nid].kind == "untangled")
         goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid].designed_for)
         to_goal = _hops(len(local_ids), [(b, a) for a, b, _ in edges], goal)
-        ahead: dict[int, list[tuple[int, tuple[int, ...], np.ndarray, float]]] = {k: [] for k in local.values()}
-        for a, b, targets in edges:
-            if to_goal[b] == to_goal[a] - 1:  # on a shortest path to the designed state
-                vector = lists[b] - lists[a]
-                ahead[a].append((b, targets, vector, max(float(vector @ vector), 1e-12)))
+        toward = [(a, b, targets) for a, b, targets in edges if to_goal[b] == to_goal[a] - 1]  # shortest paths
+        own = self._own_entries(self._moves[name])
+        lists = lists[:, own]
+        starts = np.array([a for a, _, _ in toward], int)
+        ends = np.array([b for _, b, _ in toward], int)
+        vectors = lists[ends] - lists[starts] if toward else np.zeros((0, lists.shape[1]))
+        norm2 = np.maximum(np.einsum("ek,ek->e", vectors, vectors), 1e-12)
         return _MovePath(np.array([index[n] for n in local_ids]), lists,
-                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, ahead)
+                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, own,
+                         starts, ends, tuple(t for _, _, t in toward), vectors, norm2)
+
+    def _own_entries(self, move: Move) -> np.ndarray:
+        """Indices of the tangle-list entries (route_a, route_d) that pass through one of ``move``'s
+        tangled chain pairs: where the attack itself shows. Where an attack stands on its path is
+        measured on these only — the other entries are the limbs' incidental contacts, which differ
+        between the builder's idle defender and a match by up to the FSM threshold (0.5) and made the
+        nearest state of an attack in progress a matter of noise."""
+        sk = self.skeleton
+        through = lambda chain: np.flatnonzero(np.abs(self.S[:, sk.chains[chain]]).sum(axis=1) > 0)  # noqa: E731
+        n = self._n_routes
+        mask = np.zeros(n * n, bool)
+        for tangle in move.tangles:
+            rows, cols = through(tangle.attacker_chain), through(tangle.defender_chain)
+            mask[(rows[:, None] * n + cols[None, :]).ravel()] = True
+        return np.flatnonzero(mask) if mask.any() else np.arange(n * n)
 
     # ------------------------------------------------------------------ per-tick queries
     def tangle_list(self, T_ab: np.ndarray) -> np.ndarray:
@@ -193,8 +221,8 @@ class Fsm:
         L = self.tangle_list(T_ab)
         location = self._locate(L, rel)
         pos = self._position(name, L)
-        return Where(location, self.node_ids[pos.path.nodes[pos.i]], self._progress(pos), self._next(name, pos),
-                     self._switches(name, pos), tuple(self.counters(location.node)))
+        return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], self._progress(pos),
+                     self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)))
 
     def attacks(self, node: str | None) -> list[str]:
         """Moves A may launch as the attacker from ``node`` ([] for None)."""
@@ -221,21 +249,34 @@ class Fsm:
 
     # ------------------------------------------------------------------ an attack's own path
     def _position(self, name: str, L: np.ndarray) -> _Position:
-        """Where the tangle list L stands on ``name``'s path (``_Position``): the projection of L on the
-        edge toward the designed state. ~8 numpy calls."""
+        """Where the tangle list L stands on ``name``'s path (``_Position``): its projection on the path
+        edge (toward the designed state) it lies nearest to, L∞. ~10 numpy calls.
+
+        Projecting on the edge *leaving the nearest node* made the progress jump: half-way along an edge
+        the nearest node flips between its two ends (or two branches), and (hops + f) / length jumped
+        from ~⅓ of an edge to its end and back every tick (a rear choke read 0.11, 0.33, 0.11, …: the
+        match counted it under way, then escaped). The nearest edge gives the same value on both sides
+        of such a flip, so the progress is continuous along the path — up to the designed state, which
+        counts as arrived (1.0) once it is the nearest node, as before."""
         if name not in self._paths:
             self.move(name)  # raises FsmError
         path = self._paths[name]
+        L = L[path.own]
         distances = np.abs(path.lists - L).max(axis=1)
-        i = int(distances.argmin())
-        ahead = path.ahead[i]
-        if not ahead:  # the designed state (or, for a broken build, a dead end: treat as arrived)
-            return _Position(path, i, None, (), 1.0 if path.to_goal[i] == 0 else 0.0)
-        # Among the next states, aim at the one the bodies are already closest to (ties: lowest index).
-        j, targets, vector, norm2 = min(ahead, key=lambda a: (distances[a[0]], a[0])) if len(ahead) > 1 else ahead[0]
-        f = float((L - path.lists[i]) @ vector) / norm2
-        return _Position(path, i, j, targets, min(1.0, max(0.0, f)))
-
+        nearest = int(distances.argmin())
+        if path.to_goal[nearest] == 0 or not path.edge_start.size:  # at the designed state (or a lone node)
+            return _Position(path, nearest, None, (), 1.0 if path.to_goal[nearest] == 0 else 0.0, nearest)
+        offsets = L - path.lists[path.edge_start]                                  # (E, n²)
+        f = np.clip(np.einsum("ek,ek->e", offsets, path.edge_vector) / path.edge_norm2, 0.0, 1.0)
+        off = np.abs(offsets - f[:, None] * path.edge_vector).max(axis=1)
+        # Ties — past the end of one edge is the start of the next (both measure to the same node) —
+        # go to the edge further along, so an attack at a state tracks the next one's tangles.
+        along = path.from_start[path.edge_start] + f
+        e = int(np.flatnonzero(off <= off.min() + 1e-9)[np.argmax(along[off <= off.min() + 1e-9])])
+        i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[e])
+        if path.to_goal[j] == 0 and fe >= 1.0:  # on the designed state itself
+            return _Position(path, j, None, (), 1.0, nearest)
+        return _Position(path, i, j, path.edge_targets[e], fe, nearest)
     @staticmethod
     def _progress(pos: _Position) -> float:
         if pos.j is None:
@@ -243,13 +284,26 @@ class Fsm:
         done = float(pos.path.from_start[pos.i])
         return min(1.0, (done + pos.f) / (done + float(pos.path.to_goal[pos.i])))
 
-    def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
+    def _next(self, name: str, pos: _Position, T_ab: np.ndarray) -> tuple[Tangle, ...]:
+        """The next edge's targets, plus every tangle of the move already half formed in T_ab: an attack
+        never lets go of what it holds. Without that the tracked set flipped between an edge's targets
+        and the previous edge's as the position wavered near a state, and the half-made tangle unwound
+        each time it was dropped (a front headlock's neck writhe rose to 0.25 of 0.4 and fell back)."""
         move = self._moves[name]
-        return move.tangles if pos.j is None else tuple(move.tangles[k] for k in pos.targets)
+        if pos.j is None:
+            return move.tangles
+        keep = set(pos.targets)
+        for k, tangle in enumerate(move.tangles):
+            if k not in keep:
+                index, _ = self.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+                writhe = float(T_ab.ravel()[index].sum())
+                if tangle.writhe and writhe / tangle.writhe >= FORMED:
+                    keep.add(k)
+        return tuple(move.tangles[k] for k in sorted(keep))
 
     def _secured(self, pos: _Position) -> Node:
         """The state an attack at ``pos`` has secured: its path node, or a transit state's base."""
-        node = self.nodes[self.node_ids[pos.path.nodes[pos.i]]]
+        node = self.nodes[self.node_ids[pos.path.nodes[pos.nearest]]]
         if node.kind == "transit":
             assert node.base is not None
             return self.nodes[node.base]
@@ -266,12 +320,12 @@ class Fsm:
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """What the attacker should track now: the next edge's targets (the move's tangles of the state
         the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        return self._next(name, self._position(name, self.tangle_list(T_ab)))
+        return self._next(name, self._position(name, self.tangle_list(T_ab)), T_ab)
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
         pos = self._position(name, self.tangle_list(T_ab))
-        return self.node_ids[pos.path.nodes[pos.i]]
+        return self.node_ids[pos.path.nodes[pos.nearest]]
 
     def switches(self, name: str, T_ab: np.ndarray) -> list[str]:
         """(extra) The moves the attack ``name`` can switch to from where it stands (``switch`` is not
