@@ -83,7 +83,7 @@ class _MovePath:
     lists: np.ndarray
     from_start: np.ndarray
     to_goal: np.ndarray
-    own: np.ndarray
+    formed: np.ndarray
     edge_start: np.ndarray
     edge_end: np.ndarray
     edge_targets: tuple[tuple[int, ...], ...]
@@ -165,30 +165,27 @@ class Fsm:
         goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid].designed_for)
         to_goal = _hops(len(local_ids), [(b, a) for a, b, _ in edges], goal)
         toward = [(a, b, targets) for a, b, targets in edges if to_goal[b] == to_goal[a] - 1]  # shortest paths
-        own = self._own_entries(self._moves[name])
-        lists = lists[:, own]
+        # Each state of the path in the move's own terms: which of its tangles it holds (1) or not (0).
+        formed = np.zeros((len(local_ids), len(self._moves[name].tangles)))
+        for nid, k in local.items():
+            formed[k, list(self.nodes[nid].members[name])] = 1.0
         starts = np.array([a for a, _, _ in toward], int)
         ends = np.array([b for _, b, _ in toward], int)
-        vectors = lists[ends] - lists[starts] if toward else np.zeros((0, lists.shape[1]))
+        vectors = formed[ends] - formed[starts] if toward else np.zeros((0, formed.shape[1]))
         norm2 = np.maximum(np.einsum("ek,ek->e", vectors, vectors), 1e-12)
         return _MovePath(np.array([index[n] for n in local_ids]), lists,
-                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, own,
+                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, formed,
                          starts, ends, tuple(t for _, _, t in toward), vectors, norm2)
 
-    def _own_entries(self, move: Move) -> np.ndarray:
-        """Indices of the tangle-list entries (route_a, route_d) that pass through one of ``move``'s
-        tangled chain pairs: where the attack itself shows. Where an attack stands on its path is
-        measured on these only — the other entries are the limbs' incidental contacts, which differ
-        between the builder's idle defender and a match by up to the FSM threshold (0.5) and made the
-        nearest state of an attack in progress a matter of noise."""
-        sk = self.skeleton
-        through = lambda chain: np.flatnonzero(np.abs(self.S[:, sk.chains[chain]]).sum(axis=1) > 0)  # noqa: E731
-        n = self._n_routes
-        mask = np.zeros(n * n, bool)
-        for tangle in move.tangles:
-            rows, cols = through(tangle.attacker_chain), through(tangle.defender_chain)
-            mask[(rows[:, None] * n + cols[None, :]).ravel()] = True
-        return np.flatnonzero(mask) if mask.any() else np.arange(n * n)
+    def _formation(self, name: str, T_ab: np.ndarray) -> np.ndarray:
+        """(K,) how far each of ``name``'s K tangles is formed in T_ab: clip(w / w_goal, 0, 1), the
+        writhe w of its chain pair's block (eq. 2)."""
+        flat = T_ab.ravel()
+        out = np.empty(len(self._moves[name].tangles))
+        for k, tangle in enumerate(self._moves[name].tangles):
+            index, _ = self.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+            out[k] = float(flat[index].sum()) / tangle.writhe if tangle.writhe else 0.0
+        return np.clip(out, 0.0, 1.0)
 
     # ------------------------------------------------------------------ per-tick queries
     def tangle_list(self, T_ab: np.ndarray) -> np.ndarray:
@@ -220,7 +217,7 @@ class Fsm:
         ``rel`` the attacker's relation to the defender), from one tangle list. See ``Where``."""
         L = self.tangle_list(T_ab)
         location = self._locate(L, rel)
-        pos = self._position(name, L)
+        pos = self._position(name, L, T_ab)
         return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], self._progress(pos),
                      self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)))
 
@@ -248,35 +245,40 @@ class Fsm:
         return name in self._moves and self._moves[name].counter
 
     # ------------------------------------------------------------------ an attack's own path
-    def _position(self, name: str, L: np.ndarray) -> _Position:
-        """Where the tangle list L stands on ``name``'s path (``_Position``): its projection on the path
-        edge (toward the designed state) it lies nearest to, L∞. ~10 numpy calls.
+    def _position(self, name: str, L: np.ndarray, T_ab: np.ndarray) -> _Position:
+        """Where the attack ``name`` stands on its path (``_Position``): the nearest node by the tangle
+        list L (L∞, as ``locate``), and the projection of the move's formation (``_formation``: how far
+        each of its tangles is made) on the path edge nearest to it, in the same terms — each state of
+        the path holds some of the move's tangles (1) and not the others (0). A handful of numpy calls.
 
-        Projecting on the edge *leaving the nearest node* made the progress jump: half-way along an edge
-        the nearest node flips between its two ends (or two branches), and (hops + f) / length jumped
-        from ~⅓ of an edge to its end and back every tick (a rear choke read 0.11, 0.33, 0.11, …: the
-        match counted it under way, then escaped). The nearest edge gives the same value on both sides
-        of such a flip, so the progress is continuous along the path — up to the designed state, which
-        counts as arrived (1.0) once it is the nearest node, as before."""
+        Why not the tangle list for the progress: projected on the edge leaving the nearest node, it
+        jumped — half-way along an edge the nearest node flips between its ends (a rear choke read
+        0.11, 0.33, 0.11, …: the match counted it under way, then escaped), and the lists carry every
+        limb's incidental contacts, which differ between the builder's idle defender and a match by up
+        to the FSM threshold (a front headlock, fully made in a match, measured 1.0 from its own designed
+        state and 0.9 from an intermediate one, and never locked). The formation is what the path is
+        made of (the paper's intermediate states untangle the move's tangles one by one), is continuous,
+        and reads 1 at the designed state whatever the other limbs do. Nearest to the designed state by
+        the lists also counts as arrived (1.0), as before."""
         if name not in self._paths:
             self.move(name)  # raises FsmError
         path = self._paths[name]
-        L = L[path.own]
-        distances = np.abs(path.lists - L).max(axis=1)
-        nearest = int(distances.argmin())
+        nearest = int(np.abs(path.lists - L).max(axis=1).argmin())
         if path.to_goal[nearest] == 0 or not path.edge_start.size:  # at the designed state (or a lone node)
             return _Position(path, nearest, None, (), 1.0 if path.to_goal[nearest] == 0 else 0.0, nearest)
-        offsets = L - path.lists[path.edge_start]                                  # (E, n²)
+        x = self._formation(name, T_ab)
+        offsets = x - path.formed[path.edge_start]                                  # (E, K)
         f = np.clip(np.einsum("ek,ek->e", offsets, path.edge_vector) / path.edge_norm2, 0.0, 1.0)
         off = np.abs(offsets - f[:, None] * path.edge_vector).max(axis=1)
-        # Ties — past the end of one edge is the start of the next (both measure to the same node) —
-        # go to the edge further along, so an attack at a state tracks the next one's tangles.
-        along = path.from_start[path.edge_start] + f
-        e = int(np.flatnonzero(off <= off.min() + 1e-9)[np.argmax(along[off <= off.min() + 1e-9])])
+        # Ties — past the end of one edge is the start of the next — go to the edge further along, so
+        # an attack at a state tracks the next one's tangles.
+        tied = np.flatnonzero(off <= off.min() + 1e-9)
+        e = int(tied[np.argmax((path.from_start[path.edge_start] + f)[tied])])
         i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[e])
         if path.to_goal[j] == 0 and fe >= 1.0:  # on the designed state itself
             return _Position(path, j, None, (), 1.0, nearest)
         return _Position(path, i, j, path.edge_targets[e], fe, nearest)
+
     @staticmethod
     def _progress(pos: _Position) -> float:
         if pos.j is None:
@@ -292,13 +294,8 @@ class Fsm:
         move = self._moves[name]
         if pos.j is None:
             return move.tangles
-        keep = set(pos.targets)
-        for k, tangle in enumerate(move.tangles):
-            if k not in keep:
-                index, _ = self.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
-                writhe = float(T_ab.ravel()[index].sum())
-                if tangle.writhe and writhe / tangle.writhe >= FORMED:
-                    keep.add(k)
+        formed = self._formation(name, T_ab)
+        keep = set(pos.targets) | {k for k in range(len(move.tangles)) if formed[k] >= FORMED}
         return tuple(move.tangles[k] for k in sorted(keep))
 
     def _secured(self, pos: _Position) -> Node:
@@ -315,23 +312,23 @@ class Fsm:
     def progress(self, name: str, T_ab: np.ndarray) -> float:
         """0..1 along ``name``'s path from the untangled state to its designed state: (hops from the
         untangled node to the nearest node + the fraction of the next edge) / (that path's length)."""
-        return self._progress(self._position(name, self.tangle_list(T_ab)))
+        return self._progress(self._position(name, self.tangle_list(T_ab), T_ab))
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """What the attacker should track now: the next edge's targets (the move's tangles of the state
         the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        return self._next(name, self._position(name, self.tangle_list(T_ab)), T_ab)
+        return self._next(name, self._position(name, self.tangle_list(T_ab), T_ab), T_ab)
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
-        pos = self._position(name, self.tangle_list(T_ab))
+        pos = self._position(name, self.tangle_list(T_ab), T_ab)
         return self.node_ids[pos.path.nodes[pos.nearest]]
 
     def switches(self, name: str, T_ab: np.ndarray) -> list[str]:
         """(extra) The moves the attack ``name`` can switch to from where it stands (``switch`` is not
         None for each), sorted. Prefer this to ``attacks(locate(...))`` during an attack: it follows
         the attack's own path."""
-        return list(self._switches(name, self._position(name, self.tangle_list(T_ab))))
+        return list(self._switches(name, self._position(name, self.tangle_list(T_ab), T_ab)))
 
     def switch(self, from_name: str, to_name: str, T_ab: np.ndarray) -> tuple[Tangle, ...] | None:
         """Switch the attack from ``from_name`` to ``to_name`` (§4.4: "the attack can be switched in
@@ -342,7 +339,7 @@ class Fsm:
         otherwise ``to_name``'s versions of the tangles already held there — what the attacker keeps
         (() from the untangled state)."""
         self.move(to_name)
-        node = self._secured(self._position(from_name, self.tangle_list(T_ab)))
+        node = self._secured(self._position(from_name, self.tangle_list(T_ab), T_ab))
         if to_name not in node.members:
             return None
         target = self._moves[to_name]
