@@ -26,6 +26,7 @@ from topowrestle.control.limits import (
     SelfClearance,
     StepBound,
     SupportLimit,
+    UprightTrunk,
     WritheBound,
 )
 from topowrestle.control.moves import Move
@@ -33,11 +34,15 @@ from topowrestle.control.qp import DEFAULT_SOLVER, QPSolver, make_solver
 from topowrestle.control.step import StepReport, StepSettings, take_step
 from topowrestle.control.tasks import (
     BalanceTask,
+    DesignedPostureTask,
     DragTask,
     FootContactTask,
+    Grip,
     GripTask,
+    HeldGripTask,
     PostureTask,
     RootTask,
+    ScaledTask,
     SeparationTask,
     Tangle,
     Task,
@@ -57,6 +62,30 @@ WALK_CONTACT_M = 0.15
 WALK_SKIN_M = 0.01
 CENTER_RATE = 0.3
 DENSITY_RATE = 0.6
+#: A yielding defender standing still holds its root's x, y and heading with this weight (below a
+#: drag's 200): pressure moves its limbs and spine, not its stance.
+STANCE_WEIGHT = 100.0
+#: Walking in: an attack's tangles and grips are fully on once the attacker's root is within this many
+#: metres and radians of the move's start placement (nothing at 1.5 times these), or once one of the
+#: move's tangles is this far to its goal (the attack was already under way).
+APPROACH_NEAR = 0.10
+APPROACH_TURN = math.radians(15.0)
+APPROACH_ENGAGED = 0.25
+#: A grip counts as closed (the defender is then held by it, ``HeldGripTask``) within this many metres
+#: of closing, and lets go once pulled more than ``GRIP_RELEASE`` open.
+GRIP_CLOSED = 0.02
+GRIP_RELEASE = 0.08
+#: A held landmark is kept at least this far (m) beyond contact with the hand.
+GRIP_SKIN = 0.005
+#: Designed postures (``DesignedPostureTask``): the attacker's pull is off below ``SHAPE_FROM`` of its
+#: tangles' progress and full (weight ``SHAPE_WEIGHT``) from ``SHAPE_FULL``; the defender is held toward
+#: its designed posture in proportion to the attack's progress, up to ``HELD_WEIGHT`` (< a drag's 200).
+SHAPE_FROM = 0.6
+SHAPE_FULL = 0.9
+SHAPE_WEIGHT = 4.0
+HELD_WEIGHT = 30.0
+#: The attacker's trunk may flex this much (rad) beyond its designed posture's (``UprightTrunk``).
+FLEX_MARGIN = 0.1
 
 
 def approach(current: TopologyCoordinates, goal: TopologyCoordinates, dt: float) -> TopologyCoordinates:
@@ -106,6 +135,8 @@ class Wrestler:
     #: tracking starts); its writhe is not reused (see ``_tasks``). Cleared by a new move and by IK mode.
     commanded: dict[tuple[str, str], TopologyCoordinates] = field(default_factory=dict)
     failures: int = 0
+    #: The current attack has reached its start placement (``Duel.approach_scale``); reset by ``set_roles``.
+    engaged: bool = False
 
 
 @dataclass(frozen=True)
@@ -129,12 +160,13 @@ class Duel:
     attack; its tangles are tracked with targets approaching the goal coordinates gradually.
     ``track(tangles)`` narrows what the attacker tracks to an explicit tuple (the FSM's next edge,
     ``topowrestle.fsm``); progress still measures the whole move. The attack lasts until the caller
-    ends it (``set_roles(attacker, None)``). ``yielding`` makes the defender give way to the attacker's
-    pressure (``limits.Compliance``, ``tasks.YieldTask``).
+    ends it (``set_roles(attacker, None)``). The defender gives way to the attacker's pressure
+    (``limits.Compliance``, ``tasks.YieldTask``); ``yielding=False`` makes it the paper's rigid defender
+    (eq. 15–18 alone), kept for tests that compare against it.
     """
 
     def __init__(self, skeleton: Skeleton, q0: np.ndarray, q1: np.ndarray, dt: float = 1.0 / 60.0,
-                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = False) -> None:
+                 solver: str = DEFAULT_SOLVER, settings: StepSettings | None = None, yielding: bool = True) -> None:
         self.skeleton = skeleton
         self.dt = float(dt)
         self.settings = settings or StepSettings()
@@ -145,14 +177,21 @@ class Duel:
         self.move: Move | None = None
         self.tracked: tuple[Tangle, ...] | None = None  # None: the move's full set (see ``track``)
         self.tick_count = 0
-        #: The defender's yielding (``Compliance``, ``yielding=True``): the attacker's step may press its
-        #: arms and trunk a little, its own step gives way. None (the default until the built-in holds
-        #: and the FSM are re-made for it): a rigid defender, the paper's eq. 15–18 alone.
+        #: The grips closed on the defender (``GRIP_CLOSED``; let go beyond ``GRIP_RELEASE``): index into
+        #: ``move.grips`` → where the landmark was in the hand's frame when it closed (3,), m. The
+        #: defender's step keeps each landmark there (``HeldGripTask``).
+        self.held: dict[int, np.ndarray] = {}
+        self._designed_cache: tuple[Move, tuple[np.ndarray, np.ndarray]] | None = None
+        #: The defender's yielding (``Compliance``, the default): the attacker's step may press its arms
+        #: and trunk a little, its own step gives way. None (``yielding=False``): a rigid defender, the
+        #: paper's eq. 15–18 alone.
         self.compliance: Compliance | None = Compliance.of(skeleton) if yielding else None
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
                                     CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
+        index = {name: k for k, name in enumerate(skeleton.dof_names)}
+        self._flex_dofs = (index["root_pitch"], index["lumbar_flex"], index["thorax_flex"])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
         self._measured: tuple[PairState | None, tuple[Tangle, ...], list] = (None, (), [])
 
@@ -185,6 +224,8 @@ class Duel:
             self.attacker = attacker
         self.move = move
         self.tracked = None
+        self.wrestlers[attacker].engaged = False
+        self.held = {}
         self.set_ik_mode(False)
 
     @property
@@ -260,13 +301,21 @@ class Duel:
     def _tasks(self, wrestler: int) -> list[Task]:
         w = self.wrestlers[wrestler]
         body = self.body(wrestler)
-        yielding = self.compliance if wrestler == self.defender else None
+        # Only under an attack: in free play nobody presses, and both wrestlers are alike (a stance hold
+        # on one of them made it settle ~100× slower than the other after a placement).
+        yielding = self.compliance if wrestler == self.defender and self.move is not None else None
         tasks: list[Task] = [PostureTask(w.posture, compliance=yielding), SeparationTask(compliance=yielding)]
         if yielding is not None:
             # A defender nobody steers keeps the attack's tangles while it gives way; one the player
             # drags is free of that (escaping is the player's business).
             tasks.append(YieldTask(yielding, () if w.drags else self.tracked_tangles))
         forward, left, turn = w.walk
+        if yielding is not None and not (forward or left or turn):
+            # A pressed defender gives way with its limbs and spine, not by turning or sliding on its
+            # planted feet: without this a rear bear hug turned the idle defender's root 31° in 5 s.
+            # Below a drag's weight, so a dragged pelvis still moves (and kept while dragged: without it
+            # a kneeling defender's knees crept 2 mm into the floor in the arm drag).
+            tasks.append(RootTask(body.q[:2].copy(), float(body.q[3]), weight=STANCE_WEIGHT))
         if forward or left or turn:
             heading = body.q[3]
             c, s = math.cos(heading), math.sin(heading)
@@ -277,33 +326,22 @@ class Duel:
             # Feet glide with the root while walking: the anchors follow the commanded displacement and
             # turn with it about the root. Anchors that only slid would leave a turn in the twisted legs,
             # which unwind it as soon as the turn stops (a wrestler could never face a new way).
-            w.foot_anchors[..., :2] = _turned(w.foot_anchors[..., :2], body.q[:2], turn * self.dt) + velocity * self.dt
+            self._glide(w, body, velocity * self.dt, turn * self.dt)
+        if wrestler == self.attacker and self.move is not None:
+            tasks.extend(self._attack_tasks(w, body))  # (walking in moves the foot anchors: first)
+        if wrestler == self.defender and self.move is not None and self.move.designed_posture is not None \
+                and yielding is not None and not w.drags:
+            # The hold on the defender: its passive posture goes toward the designed one as the attack
+            # progresses (a nelson raises the arms, a front headlock bends it forward); a drag drops it.
+            tasks.append(DesignedPostureTask(self._designed[1], self._attack_progress(), weight=HELD_WEIGHT,
+                                             gain=0.05))
+        if yielding is not None and self.move is not None:  # (a rigid defender is not held)
+            tasks.extend(HeldGripTask(self.move.grips[k], held, self._held_dofs(self.move.grips[k]))
+                         for k, held in sorted(self.held.items()))
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
         tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
         for drag in w.drags.values():
             tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
-        if wrestler == self.attacker and self.move is not None:
-            if w.ik_mode:
-                tasks.extend(WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items())
-            else:
-                # Center and density step from the previous *commanded* values: stepped from the measured
-                # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
-                # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
-                # from the measured one, as in the paper: a commanded writhe running ahead would pull
-                # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
-                # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
-                # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
-                # before), so an attack begun from anywhere winds up as it always did.
-                for tangle, measured in self.tangle_coordinates():
-                    key = (tangle.attacker_chain, tangle.defender_chain)
-                    if WritheTask.shape_gate(tangle, measured.writhe) == 0.0:
-                        w.commanded.pop(key, None)
-                    previous = w.commanded.get(key, measured)
-                    target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
-                                      tangle.coordinates, self.dt)
-                    w.commanded[key] = target
-                    tasks.append(WritheTask(tangle, target))
-                tasks.extend(GripTask(grip) for grip in self.move.grips)
         return tasks
 
     def _stop_at_contact(self, wrestler: int, velocity: np.ndarray) -> np.ndarray:
@@ -330,17 +368,164 @@ class Duel:
                 velocity = velocity + normal * (closing - allowed) / self.dt
         return velocity
 
+    def approach_scale(self) -> float:
+        """How far the tangles and grips of the current attack are switched in, 0..1 (see "Walking in",
+        ``docs/control.md``): 1 once the attacker has reached the move's start placement relative to the
+        defender (within ``APPROACH_NEAR`` m and ``APPROACH_TURN`` rad) or the attack is already under
+        way (one of its tangles ≥ ``APPROACH_ENGAGED`` of its goal: a switch, an FSM state mid-hold);
+        before that it ramps from 0 at 1.5 times those distances. Latched per attack (``set_roles``)."""
+        w = self.wrestlers[self.attacker]
+        if self.move is None or w.engaged:
+            return 1.0
+        error, turn = self.placement_error()
+        scale = min(1.0, max(0.0, 3.0 - 2.0 * error / APPROACH_NEAR)) * \
+            min(1.0, max(0.0, 3.0 - 2.0 * abs(turn) / APPROACH_TURN))
+        if scale >= 1.0 or self._formed() >= APPROACH_ENGAGED:
+            w.engaged = True
+            return 1.0
+        return scale
+
+    def placement_error(self) -> tuple[float, float]:
+        """(metres, radians): how far the attacker's root is from the current move's start placement
+        relative to the defender's root, horizontally, and how far its heading is turned from it."""
+        if self.move is None:
+            return 0.0, 0.0
+        a, d = self.body(self.attacker).q, self.body(self.defender).q
+        x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
+        return math.hypot(x - a[0], y - a[1]), float(np.angle(np.exp(1j * (heading - a[3]))))
+
+    @property
+    def _designed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The current move's designed (attacker, defender) configurations (cached per move)."""
+        assert self.move is not None and self.move.designed_posture is not None
+        cached = self._designed_cache
+        if cached is None or cached[0] is not self.move:
+            cached = (self.move, self.move.designed_posture.configurations(self.skeleton))
+            self._designed_cache = cached
+        return cached[1]
+
+    def _attack_progress(self) -> float:
+        """Mean clip(writhe / goal, 0, 1) over the move's tangles — the whole hold, whatever step of it
+        is tracked (0 without any: with no tangles nothing is made, so nothing is shaped or held)."""
+        tangles = [t for t in (self.move.tangles if self.move is not None else ()) if abs(t.writhe) > 1e-9]
+        if not tangles:
+            return 0.0
+        T = self._pair.T
+        return sum(min(max(float(tangle_block(self.skeleton, T, t).sum()) / t.writhe, 0.0), 1.0)
+                   for t in tangles) / len(tangles)
+
+    def _formed(self) -> float:
+        """The most formed of the move's tangles: max clip(writhe / goal, 0, 1) (0 without a move)."""
+        if self.move is None:
+            return 0.0
+        T = self._pair.T
+        return max((min(max(float(tangle_block(self.skeleton, T, t).sum()) / t.writhe, 0.0), 1.0)
+                    for t in self.move.tangles if abs(t.writhe) > 1e-9), default=0.0)
+
+    def _attack_tasks(self, w: Wrestler, body: BodyState) -> list[Task]:
+        """The attacker's own tasks: walk in to the start placement, then (ramping in as it is reached)
+        the move's tangles and grips; or, in IK mode, hold the tracked tangles' writhe."""
+        assert self.move is not None
+        if w.ik_mode:
+            return [WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items()]
+        tasks: list[Task] = []
+        scale = self.approach_scale()
+        if scale < 1.0:
+            d = self.body(self.defender).q
+            x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
+            root = RootTask(np.array([x, y]), heading)
+            tasks.append(root)
+            self._glide(w, body, *root.step(body.q, self.dt))
+        # Center and density step from the previous *commanded* values: stepped from the measured
+        # ones, T_d was "the ideal shape of where we are", which differs from T by more than one
+        # step, and the pull toward the goal was lost (c and d did not steer). The writhe steps
+        # from the measured one, as in the paper: a commanded writhe running ahead would pull
+        # harder the further the defender escapes (a kneel at 0.2 s would not escape the choke).
+        # The shape waits for the writhe, as in WritheTask: while the writhe is still far from its
+        # goal the commanded c and d are the measured ones (T_d follows the limb's own shape, as
+        # before), so an attack begun from anywhere winds up as it always did.
+        attack: list[Task] = []
+        for tangle, measured in self.tangle_coordinates():
+            key = (tangle.attacker_chain, tangle.defender_chain)
+            if WritheTask.shape_gate(tangle, measured.writhe) == 0.0 or scale < 1.0:
+                w.commanded.pop(key, None)
+            previous = w.commanded.get(key, measured)
+            target = approach(TopologyCoordinates(measured.writhe, previous.center, previous.density),
+                              tangle.coordinates, self.dt)
+            w.commanded[key] = target
+            attack.append(WritheTask(tangle, target))
+        attack.extend(GripTask(grip, self.held.get(k)) for k, grip in enumerate(self.move.grips))
+        if self.move.designed_posture is not None:
+            # The shape of the hold, once topology has made it: off until the tangles are mostly there.
+            gate = min(1.0, max(0.0, (self._attack_progress() - SHAPE_FROM) / (SHAPE_FULL - SHAPE_FROM)))
+            attack.append(DesignedPostureTask(self._designed[0], gate, weight=SHAPE_WEIGHT))
+        if scale >= 1.0:
+            tasks.extend(attack)
+        elif scale > 0.0:
+            tasks.extend(ScaledTask(task, scale) for task in attack)
+        return tasks
+
+    def _held_dofs(self, grip: Grip) -> np.ndarray:
+        """(dof,) bool: the defender's joints a held grip moves — the gripped limb's own (to where it
+        meets the trunk), or for a trunk landmark (neck, head, chest) every joint but the root's."""
+        assert self.compliance is not None
+        s = self.skeleton.segment_index[grip.target]
+        own = self.compliance.chain_dofs[s]
+        if own.any():
+            return own
+        joints = np.ones(self.skeleton.dof, bool)
+        joints[:6] = False
+        return joints
+
+    def _upright(self) -> UprightTrunk:
+        """The attacker's trunk bound (``UprightTrunk``): ±0.3 rad per flexion DOF, or the designed
+        posture's own flexion ± ``FLEX_MARGIN`` where it bends further (a hold drawn bent over)."""
+        if self.move is None or self.move.designed_posture is None:
+            return UprightTrunk(self._flex_dofs)
+        designed = self._designed[0]
+        return UprightTrunk(self._flex_dofs, bounds=tuple(float(designed[k]) for k in self._flex_dofs),
+                            margin=FLEX_MARGIN)
+
+    def _update_held(self) -> None:
+        """Close the move's defender grips within ``GRIP_CLOSED`` of closing, let go those pulled more
+        than ``GRIP_RELEASE`` open (hands locked on the attacker's own hand hold nothing of the defender)."""
+        if self.move is None or not self.move.grips or self.compliance is None:
+            return
+        attacker, defender = self._pair.attacker.pose, self._pair.defender.pose
+        for k, grip in enumerate(self.move.grips):
+            if grip.own:
+                continue
+            reach = grip.reach(self.skeleton, attacker, defender)
+            if k not in self.held and reach <= GRIP_CLOSED and self.approach_scale() >= 1.0:
+                hand, rotation = HeldGripTask.hand_frame(self.skeleton, attacker, grip)
+                offset = rotation.T @ (grip.landmark(self.skeleton, defender) - hand)
+                # held at contact, never inside it (the clearance rows would fight the grip)
+                length = max(float(np.linalg.norm(offset)), 1e-9)
+                self.held[k] = offset * (max(length, grip.gap(self.skeleton) + GRIP_SKIN) / length)
+            elif reach > GRIP_RELEASE:
+                self.held.pop(k, None)
+
+    @staticmethod
+    def _glide(w: Wrestler, body: BodyState, step_xy: np.ndarray, turn: float) -> None:
+        """Planted feet glide with a commanded root motion (a walk): the anchors move with the root's
+        planar step ``step_xy`` (m) and turn ``turn`` (rad) about it."""
+        w.foot_anchors[..., :2] = _turned(w.foot_anchors[..., :2], body.q[:2], turn) + step_xy
+
     def tick(self) -> TickReport:
         """Advance one tick: attacker step, then defender step with the attacker's new pose."""
         started = time.perf_counter()
         reports = []
         for side, wrestler in ((0, self.attacker), (1, self.defender)):
             limits = [*self.limits, SupportLimit(self.wrestlers[wrestler].foot_anchors)]
+            if wrestler == self.attacker and self.move is not None:
+                limits.append(self._upright())  # no folding in half, walking in or holding
             self._pair, report = take_step(self.skeleton, self._pair, side, self._tasks(wrestler), limits,
                                            self.wrestlers[wrestler].solver, self.dt, self.settings)
             if report.failed:
                 self.wrestlers[wrestler].failures += 1
             reports.append(report)
+            if side == 0:
+                self._update_held()
         self.tick_count += 1
         return TickReport(self.tick_count, self.attacker, (reports[0], reports[1]), time.perf_counter() - started,
                           self.progress())

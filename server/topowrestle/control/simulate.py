@@ -156,7 +156,7 @@ def start_configurations(skeleton: Skeleton, move: Move) -> tuple[np.ndarray, np
 def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], ticks: int, dt: float = 1 / 60,
                  solver: str = DEFAULT_SOLVER, record: bool = False,
                  on_progress: Callable[[int, int], None] | None = None,
-                 ends: Callable[[float, float], str | None] | None = None, yielding: bool = False,
+                 ends: Callable[[float, float], str | None] | None = None, yielding: bool = True,
                  move_path: str | None = None) -> ScenarioResult:
     """Run ``move`` from its start placement against a scripted defender for ``ticks`` ticks.
 
@@ -164,8 +164,8 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     seconds)`` is the caller's rule for the attack (the Duel has none): called after every tick with the
     attack's progress (0..1) and the simulated time, a name it returns is recorded as an event and ends
     the attack (the attacker stops tracking); None, or no ``ends``: the attack goes on. ``yielding``
-    False makes the defender rigid (``Duel``). ``move_path`` (optional) names the file the move came
-    from, for the report and the record."""
+    False makes the defender rigid (``Duel``; yielding is the default). ``move_path`` (optional) names
+    the file the move came from, for the report and the record."""
     q_att, q_def = start_configurations(skeleton, move)
     duel = Duel(skeleton, q_att, q_def, dt=dt, solver=solver, yielding=yielding)
     duel.set_roles(0, move)
@@ -234,6 +234,19 @@ def run_scenario(skeleton: Skeleton, move: Move, script: list[ScriptedDrag], tic
     return ScenarioResult(move.name, dt, ticks, writhe, coordinates, max_abs_T, max_jump, min_clearance,
                           min_self_clearance, min_floor, joint_violation, finite, failures, tick_seconds, records,
                           events, move_path)
+
+
+def idle_hold(skeleton: Skeleton, move: Move, ticks: int = 600, dt: float = 1 / 60,
+              move_path: str | None = None) -> ScenarioResult:
+    """The move's hold against an idle defender, recorded (``records``: tick 0 … ``ticks``): the
+    scenario ``topowrestle render`` draws and ``topowrestle shapes`` checks."""
+    return run_scenario(skeleton, move, [], ticks, dt=dt, record=True, move_path=move_path)
+
+
+def last_frames(result: ScenarioResult, seconds: float = 1.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(q_attacker, q_defender) of a recorded scenario's last ``seconds`` (at least its last tick)."""
+    count = max(1, round(seconds / result.dt))
+    return [(np.asarray(r["q"][0], float), np.asarray(r["q"][1], float)) for r in result.records[-count:]]
 
 
 def write_record(path: Path, skeleton: Skeleton, result: ScenarioResult) -> None:

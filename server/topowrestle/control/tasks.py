@@ -18,6 +18,7 @@ import numpy as np
 
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
+from topowrestle.control.geometry import segment_point
 from topowrestle.control.limits import Compliance
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, topology_coordinates_and_gradient
 
@@ -130,6 +131,21 @@ class WritheTask(Task):
         return np.array([self.max_center_error, self.max_center_error, self.max_density_error])
 
 
+@dataclass
+class ScaledTask(Task):
+    """Another task with every weight multiplied by ``scale`` (≥ 0): how a move's tangles and grips
+    ramp in while the attacker reaches its start placement (``Duel``, "Walking in")."""
+
+    task: Task
+    scale: float
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        rows = self.task.rows(ctx)
+        if rows is None or self.scale <= 0.0:
+            return None
+        return TaskRows(rows.A, rows.b, rows.weight * self.scale)
+
+
 @dataclass(frozen=True)
 class Grip:
     """A contact a move asks for: the attacker's end effector ``hand`` (a name of
@@ -150,10 +166,7 @@ class Grip:
         """World position (3,) of the landmark on ``pose`` (the body it belongs to)."""
         if self.own:
             return pose.segments[skeleton.end_effectors[self.target], 1]
-        s = skeleton.segment_index[self.target]
-        a, b = pose.segments[s]
-        rotation = pose.frames[skeleton.segment_frames[s], :3, :3]
-        return (1.0 - self.fraction) * a + self.fraction * b + rotation @ np.asarray(self.offset, float)
+        return segment_point(skeleton, pose, skeleton.segment_index[self.target], self.fraction, self.offset)
 
     def gap(self, skeleton: Skeleton) -> float:
         """Distance (m) between the hand's point and the landmark when the grip is closed: the hand's
@@ -185,6 +198,9 @@ class GripTask(Task):
     """
 
     grip: Grip
+    #: A grip closed on the defender (``Duel.held``): the landmark's place in the hand's frame (3,), m;
+    #: the hand then holds that relative place (the same one ``HeldGripTask`` keeps from the other side).
+    held: np.ndarray | None = None
     weight: float = 150.0
     reach: float = 0.22
     full: float = 0.10
@@ -200,10 +216,59 @@ class GripTask(Task):
         J = me.jacobian[h, 1]
         if self.grip.own:
             J = J - me.jacobian[skeleton.end_effectors[self.grip.target], 1]
-        toward = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose) - me.segments[h, 1]
+        landmark = self.grip.landmark(skeleton, me.pose if self.grip.own else ctx.other.pose)
+        if self.held is not None:  # closed on the defender: keep the hand where it holds the landmark
+            b = landmark - me.pose.frames[skeleton.segment_frames[h], :3, :3] @ self.held - me.segments[h, 1]
+            norm, reach = float(np.linalg.norm(b)), self.max_speed * ctx.dt
+            if norm > reach:
+                b *= reach / norm
+            return TaskRows(J, b, np.full(3, self.weight * ramp))
+        toward = landmark - me.segments[h, 1]
         toward /= max(float(np.linalg.norm(toward)), 1e-9)
         b = toward * float(np.clip(remaining, -self.max_speed * ctx.dt, self.max_speed * ctx.dt))
         return TaskRows(J, b, np.full(3, self.weight * ramp))
+
+
+@dataclass
+class HeldGripTask(Task):
+    """A closed grip holds the defender (its own step): the gripped landmark keeps its place in the
+    attacker's hand, so a hand that moves or turns carries the limb (a hammerlock folds the arm, an arm
+    drag pulls it, a front headlock pulls the head down).
+
+    ``held`` (3,) is where the landmark was in the hand's frame when the grip closed (``Duel.held``).
+    Rows: J_landmark x ≈ clip(h + R_hand·held − l, v·dt), l the landmark, h and R_hand the attacker's
+    hand point and frame (fixed in this step). J_landmark is the segment's point Jacobian at
+    ``fraction`` (the offset's own turning is left out: offsets are a few cm). The weight is below a
+    drag's 200, so a player's drag beats the grip; the Duel lets go of a grip pulled open by more than
+    ``GRIP_RELEASE``.
+    """
+
+    grip: Grip
+    held: np.ndarray
+    #: (dof,) bool: the joints the grip may move (a limb's own, up to the trunk: ``Compliance.chain_dofs``
+    #: of the gripped segment; all joints for a trunk landmark). None: every DOF.
+    dofs: np.ndarray | None = None
+    weight: float = 120.0
+    max_speed: float = 1.2  # m/s
+
+    @staticmethod
+    def hand_frame(skeleton: Skeleton, pose: Pose, grip: Grip) -> tuple[np.ndarray, np.ndarray]:
+        """The gripping hand's point (3,) and its segment's frame rotation (3, 3) on the attacker's pose."""
+        h = skeleton.end_effectors[grip.hand]
+        return pose.segments[h, 1], pose.frames[skeleton.segment_frames[h], :3, :3]
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        skeleton, me = ctx.skeleton, ctx.me
+        s = skeleton.segment_index[self.grip.target]
+        J = (1.0 - self.grip.fraction) * me.jacobian[s, 0] + self.grip.fraction * me.jacobian[s, 1]
+        if self.dofs is not None:  # a gripped arm moves at its own joints, not by hauling the body along
+            J = J * self.dofs
+        hand, rotation = self.hand_frame(skeleton, ctx.other.pose, self.grip)
+        error = hand + rotation @ self.held - self.grip.landmark(skeleton, me.pose)
+        norm, reach = float(np.linalg.norm(error)), self.max_speed * ctx.dt
+        if norm > reach:
+            error *= reach / norm
+        return TaskRows(J, error, np.full(3, self.weight))
 
 
 @dataclass
@@ -272,6 +337,30 @@ class PostureTask(Task):
         if self.compliance is not None:
             weight = np.where(self.compliance.pressed_dofs(ctx)[dofs], weight * self.pressed, weight)
         return TaskRows(A, b, weight)
+
+
+@dataclass
+class DesignedPostureTask(Task):
+    """Pull toward a move's designed posture (``designed_posture``, paper §4.3): x_k ≈ ``gain``·(q*_k −
+    q_k) over the posture DOFs (pelvis pitch and roll, every joint), weight ``weight``·``scale``.
+
+    The attacker's copy is gated by its tangles' progress (``Duel``: nothing until the writhe is mostly
+    there), so topology makes the hold and the posture only shapes it; the defender's copy is the hold
+    on the defender ("held" toward the designed defender posture as the attack progresses), below a
+    drag's weight and dropped while the player drags. ``reference`` (dof,) a configuration (its root x,
+    y, z and yaw unused)."""
+
+    reference: np.ndarray
+    scale: float
+    weight: float = 4.0
+    gain: float = 0.08
+
+    def rows(self, ctx: StepContext) -> TaskRows | None:
+        if self.scale <= 0.0:
+            return None
+        dofs = ctx.skeleton.posture_dofs
+        b = self.gain * (self.reference[dofs] - ctx.me.q[dofs])
+        return TaskRows(ctx.skeleton.posture_selector, b, np.full(len(dofs), self.weight * self.scale))
 
 
 @dataclass
@@ -392,14 +481,17 @@ class RootTask(Task):
     max_turn: float = 2.5  # rad/s
     dofs: tuple[int, int, int] = field(default=(0, 1, 3))
 
-    def rows(self, ctx: StepContext) -> TaskRows:
-        q = ctx.me.q
+    def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
+        """This tick's commanded root motion from ``q``: planar step (2,) m and turn (rad), speed-bounded."""
         step = np.asarray(self.target_xy, float) - q[[0, 1]]
-        reach = self.max_speed * ctx.dt
+        reach = self.max_speed * dt
         norm = float(np.linalg.norm(step))
         if norm > reach:
             step *= reach / norm
         turn = float(np.angle(np.exp(1j * (self.target_heading - q[3]))))
-        turn = float(np.clip(turn, -self.max_turn * ctx.dt, self.max_turn * ctx.dt))
+        return step, float(np.clip(turn, -self.max_turn * dt, self.max_turn * dt))
+
+    def rows(self, ctx: StepContext) -> TaskRows:
+        step, turn = self.step(ctx.me.q, ctx.dt)
         A = np.eye(ctx.dof)[list(self.dofs)]
         return TaskRows(A, np.array([step[0], step[1], turn]), np.full(3, self.weight))

@@ -28,6 +28,9 @@ from topowrestle.control.tasks import Tangle
 from topowrestle.fsm.nodes import Edge, Node
 from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm, stored_move_fields
 
+#: A tangle at this fraction of its goal writhe is held: the attacker keeps tracking it (``Fsm._next``).
+FORMED = 0.5
+
 
 @dataclass(frozen=True)
 class Location:
@@ -57,28 +60,35 @@ class Where:
 
 @dataclass(frozen=True)
 class _Position:
-    """Where a tangle list stands on one move's path: the nearest of its nodes ``i`` (local index), the
-    next node ``j`` toward the designed state (None once there) with that edge's ``targets``, and the
-    fraction ``f`` ∈ [0, 1] of the way from i to j."""
+    """Where a tangle list stands on one move's path: the path edge it projects on, from node ``i``
+    (local index) to the next node ``j`` toward the designed state (None once there) with that edge's
+    ``targets``, the fraction ``f`` ∈ [0, 1] of the way from i to j, and the ``nearest`` node (L∞)."""
 
     path: _MovePath
     i: int
     j: int | None
     targets: tuple[int, ...]
     f: float
+    nearest: int
 
 
 @dataclass(frozen=True)
 class _MovePath:
     """One move's part of the machine: its nodes (global indices), their tangle lists (k, n_routes²),
-    hops from the untangled node and to the designed node, and per local node the edges that lead one
-    hop closer to the designed state: (j, targets, edge vector L_j − L_i, its squared norm)."""
+    hops from the untangled node and to the designed node, and the E edges that lead one hop closer to
+    the designed state: their start and end (local), targets, vectors L_end − L_start (E, n_routes²) and
+    squared norms (E,)."""
 
     nodes: np.ndarray
     lists: np.ndarray
     from_start: np.ndarray
     to_goal: np.ndarray
-    ahead: dict[int, list[tuple[int, tuple[int, ...], np.ndarray, float]]]
+    formed: np.ndarray
+    edge_start: np.ndarray
+    edge_end: np.ndarray
+    edge_targets: tuple[tuple[int, ...], ...]
+    edge_vector: np.ndarray
+    edge_norm2: np.ndarray
 
 
 def _hops(n: int, edges: list[tuple[int, int]], source: int) -> np.ndarray:
@@ -154,13 +164,28 @@ class Fsm:
         start = next(k for k, nid in enumerate(local_ids) if self.nodes[nid].kind == "untangled")
         goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid].designed_for)
         to_goal = _hops(len(local_ids), [(b, a) for a, b, _ in edges], goal)
-        ahead: dict[int, list[tuple[int, tuple[int, ...], np.ndarray, float]]] = {k: [] for k in local.values()}
-        for a, b, targets in edges:
-            if to_goal[b] == to_goal[a] - 1:  # on a shortest path to the designed state
-                vector = lists[b] - lists[a]
-                ahead[a].append((b, targets, vector, max(float(vector @ vector), 1e-12)))
+        toward = [(a, b, targets) for a, b, targets in edges if to_goal[b] == to_goal[a] - 1]  # shortest paths
+        # Each state of the path in the move's own terms: which of its tangles it holds (1) or not (0).
+        formed = np.zeros((len(local_ids), len(self._moves[name].tangles)))
+        for nid, k in local.items():
+            formed[k, list(self.nodes[nid].members[name])] = 1.0
+        starts = np.array([a for a, _, _ in toward], int)
+        ends = np.array([b for _, b, _ in toward], int)
+        vectors = formed[ends] - formed[starts] if toward else np.zeros((0, formed.shape[1]))
+        norm2 = np.maximum(np.einsum("ek,ek->e", vectors, vectors), 1e-12)
         return _MovePath(np.array([index[n] for n in local_ids]), lists,
-                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, ahead)
+                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, formed,
+                         starts, ends, tuple(t for _, _, t in toward), vectors, norm2)
+
+    def _formation(self, name: str, T_ab: np.ndarray) -> np.ndarray:
+        """(K,) how far each of ``name``'s K tangles is formed in T_ab: clip(w / w_goal, 0, 1), the
+        writhe w of its chain pair's block (eq. 2)."""
+        flat = T_ab.ravel()
+        out = np.empty(len(self._moves[name].tangles))
+        for k, tangle in enumerate(self._moves[name].tangles):
+            index, _ = self.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+            out[k] = float(flat[index].sum()) / tangle.writhe if tangle.writhe else 0.0
+        return np.clip(out, 0.0, 1.0)
 
     # ------------------------------------------------------------------ per-tick queries
     def tangle_list(self, T_ab: np.ndarray) -> np.ndarray:
@@ -192,9 +217,9 @@ class Fsm:
         ``rel`` the attacker's relation to the defender), from one tangle list. See ``Where``."""
         L = self.tangle_list(T_ab)
         location = self._locate(L, rel)
-        pos = self._position(name, L)
-        return Where(location, self.node_ids[pos.path.nodes[pos.i]], self._progress(pos), self._next(name, pos),
-                     self._switches(name, pos), tuple(self.counters(location.node)))
+        pos = self._position(name, L, T_ab)
+        return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], self._progress(pos),
+                     self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)))
 
     def attacks(self, node: str | None) -> list[str]:
         """Moves A may launch as the attacker from ``node`` ([] for None)."""
@@ -220,21 +245,39 @@ class Fsm:
         return name in self._moves and self._moves[name].counter
 
     # ------------------------------------------------------------------ an attack's own path
-    def _position(self, name: str, L: np.ndarray) -> _Position:
-        """Where the tangle list L stands on ``name``'s path (``_Position``): the projection of L on the
-        edge toward the designed state. ~8 numpy calls."""
+    def _position(self, name: str, L: np.ndarray, T_ab: np.ndarray) -> _Position:
+        """Where the attack ``name`` stands on its path (``_Position``): the nearest node by the tangle
+        list L (L∞, as ``locate``), and the projection of the move's formation (``_formation``: how far
+        each of its tangles is made) on the path edge nearest to it, in the same terms — each state of
+        the path holds some of the move's tangles (1) and not the others (0). A handful of numpy calls.
+
+        Why not the tangle list for the progress: projected on the edge leaving the nearest node, it
+        jumped — half-way along an edge the nearest node flips between its ends (a rear choke read
+        0.11, 0.33, 0.11, …: the match counted it under way, then escaped), and the lists carry every
+        limb's incidental contacts, which differ between the builder's idle defender and a match by up
+        to the FSM threshold (a front headlock, fully made in a match, measured 1.0 from its own designed
+        state and 0.9 from an intermediate one, and never locked). The formation is what the path is
+        made of (the paper's intermediate states untangle the move's tangles one by one), is continuous,
+        and reads 1 at the designed state whatever the other limbs do. Nearest to the designed state by
+        the lists also counts as arrived (1.0), as before."""
         if name not in self._paths:
             self.move(name)  # raises FsmError
         path = self._paths[name]
-        distances = np.abs(path.lists - L).max(axis=1)
-        i = int(distances.argmin())
-        ahead = path.ahead[i]
-        if not ahead:  # the designed state (or, for a broken build, a dead end: treat as arrived)
-            return _Position(path, i, None, (), 1.0 if path.to_goal[i] == 0 else 0.0)
-        # Among the next states, aim at the one the bodies are already closest to (ties: lowest index).
-        j, targets, vector, norm2 = min(ahead, key=lambda a: (distances[a[0]], a[0])) if len(ahead) > 1 else ahead[0]
-        f = float((L - path.lists[i]) @ vector) / norm2
-        return _Position(path, i, j, targets, min(1.0, max(0.0, f)))
+        nearest = int(np.abs(path.lists - L).max(axis=1).argmin())
+        if path.to_goal[nearest] == 0 or not path.edge_start.size:  # at the designed state (or a lone node)
+            return _Position(path, nearest, None, (), 1.0 if path.to_goal[nearest] == 0 else 0.0, nearest)
+        x = self._formation(name, T_ab)
+        offsets = x - path.formed[path.edge_start]                                  # (E, K)
+        f = np.clip(np.einsum("ek,ek->e", offsets, path.edge_vector) / path.edge_norm2, 0.0, 1.0)
+        off = np.abs(offsets - f[:, None] * path.edge_vector).max(axis=1)
+        # Ties — past the end of one edge is the start of the next — go to the edge further along, so
+        # an attack at a state tracks the next one's tangles.
+        tied = np.flatnonzero(off <= off.min() + 1e-9)
+        e = int(tied[np.argmax((path.from_start[path.edge_start] + f)[tied])])
+        i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[e])
+        if path.to_goal[j] == 0 and fe >= 1.0:  # on the designed state itself
+            return _Position(path, j, None, (), 1.0, nearest)
+        return _Position(path, i, j, path.edge_targets[e], fe, nearest)
 
     @staticmethod
     def _progress(pos: _Position) -> float:
@@ -243,13 +286,21 @@ class Fsm:
         done = float(pos.path.from_start[pos.i])
         return min(1.0, (done + pos.f) / (done + float(pos.path.to_goal[pos.i])))
 
-    def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
+    def _next(self, name: str, pos: _Position, T_ab: np.ndarray) -> tuple[Tangle, ...]:
+        """The next edge's targets, plus every tangle of the move already half formed in T_ab: an attack
+        never lets go of what it holds. Without that the tracked set flipped between an edge's targets
+        and the previous edge's as the position wavered near a state, and the half-made tangle unwound
+        each time it was dropped (a front headlock's neck writhe rose to 0.25 of 0.4 and fell back)."""
         move = self._moves[name]
-        return move.tangles if pos.j is None else tuple(move.tangles[k] for k in pos.targets)
+        if pos.j is None:
+            return move.tangles
+        formed = self._formation(name, T_ab)
+        keep = set(pos.targets) | {k for k in range(len(move.tangles)) if formed[k] >= FORMED}
+        return tuple(move.tangles[k] for k in sorted(keep))
 
     def _secured(self, pos: _Position) -> Node:
         """The state an attack at ``pos`` has secured: its path node, or a transit state's base."""
-        node = self.nodes[self.node_ids[pos.path.nodes[pos.i]]]
+        node = self.nodes[self.node_ids[pos.path.nodes[pos.nearest]]]
         if node.kind == "transit":
             assert node.base is not None
             return self.nodes[node.base]
@@ -261,23 +312,23 @@ class Fsm:
     def progress(self, name: str, T_ab: np.ndarray) -> float:
         """0..1 along ``name``'s path from the untangled state to its designed state: (hops from the
         untangled node to the nearest node + the fraction of the next edge) / (that path's length)."""
-        return self._progress(self._position(name, self.tangle_list(T_ab)))
+        return self._progress(self._position(name, self.tangle_list(T_ab), T_ab))
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """What the attacker should track now: the next edge's targets (the move's tangles of the state
         the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        return self._next(name, self._position(name, self.tangle_list(T_ab)))
+        return self._next(name, self._position(name, self.tangle_list(T_ab), T_ab), T_ab)
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
-        pos = self._position(name, self.tangle_list(T_ab))
-        return self.node_ids[pos.path.nodes[pos.i]]
+        pos = self._position(name, self.tangle_list(T_ab), T_ab)
+        return self.node_ids[pos.path.nodes[pos.nearest]]
 
     def switches(self, name: str, T_ab: np.ndarray) -> list[str]:
         """(extra) The moves the attack ``name`` can switch to from where it stands (``switch`` is not
         None for each), sorted. Prefer this to ``attacks(locate(...))`` during an attack: it follows
         the attack's own path."""
-        return list(self._switches(name, self._position(name, self.tangle_list(T_ab))))
+        return list(self._switches(name, self._position(name, self.tangle_list(T_ab), T_ab)))
 
     def switch(self, from_name: str, to_name: str, T_ab: np.ndarray) -> tuple[Tangle, ...] | None:
         """Switch the attack from ``from_name`` to ``to_name`` (§4.4: "the attack can be switched in
@@ -288,7 +339,7 @@ class Fsm:
         otherwise ``to_name``'s versions of the tangles already held there — what the attacker keeps
         (() from the untangled state)."""
         self.move(to_name)
-        node = self._secured(self._position(from_name, self.tangle_list(T_ab)))
+        node = self._secured(self._position(from_name, self.tangle_list(T_ab), T_ab))
         if to_name not in node.members:
             return None
         target = self._moves[to_name]
