@@ -36,8 +36,9 @@ from topowrestle.fsm.relation import ENGAGE_DISTANCE
 #: n1 × n2 segments reaches at most σ·n1·n2 of writhe.
 SIGMA = WritheBound().sigma
 #: Fields a saved move may have (``format`` optional): anything else is refused, not silently dropped.
-MOVE_FIELDS = frozenset({"format", "name", "display_name", "description", "start", "tangles"})
-DRAFT_FIELDS = frozenset({"start", "tangles"})
+MOVE_FIELDS = frozenset({"format", "name", "display_name", "description", "start", "tangles", "grips",
+                         "designed_posture"})
+DRAFT_FIELDS = frozenset({"start", "tangles", "grips", "designed_posture"})
 
 #: HTTP status of each library error code (documented in shared/protocol.md §10).
 ERROR_STATUS = {
@@ -50,7 +51,8 @@ ERROR_STATUS = {
     "library_unavailable": 503,  # the user library directory cannot be written (permissions, disk full)
     "move_not_found": 404,  # no user move of that name (to delete)
 }
-#: Largest save request: a six-tangle move with a full description is under 2 KiB.
+#: Largest save request: a six-tangle move with grips, a full description and a designed posture of
+#: every joint of both bodies is under 8 KiB.
 MAX_BODY_BYTES = 16384
 
 
@@ -70,8 +72,9 @@ def writhe_limit(skeleton: Skeleton, attacker_chain: str, defender_chain: str) -
 
 def parse_draft(data: object, skeleton: Skeleton, name: str = "draft", display_name: str = "Draft",
                 description: str = "") -> Move:
-    """A draft ``{"start": {relation, distance}, "tangles": [...]}`` as a ``Move``; ``MoveError`` saying
-    which field is wrong otherwise. Besides the move format's rules (``parse_move``) a draft must start
+    """A draft ``{"start": {relation, distance}, "tangles": [...]}`` (optionally ``grips`` and a
+    ``designed_posture``, as in a move file) as a ``Move``; ``MoveError`` saying which field is wrong
+    otherwise. Besides the move format's rules (``parse_move``) a draft must start
     within the FSM's engage distance and ask each chain pair for a writhe it can reach."""
     if not isinstance(data, dict):
         raise MoveError("a draft must be an object with start and tangles")
@@ -149,7 +152,8 @@ class MoveLibrary:
                 or not display.isprintable():
             raise LibraryError("invalid_move", f"display_name must be 1 to {MAX_DISPLAY_CHARS} printable characters")
         try:
-            return parse_draft({k: data.get(k) for k in DRAFT_FIELDS}, self.skeleton, name, display, description)
+            return parse_draft({k: data[k] for k in DRAFT_FIELDS if k in data}, self.skeleton, name, display,
+                               description)
         except MoveError as exc:
             raise LibraryError("invalid_move", str(exc)) from None
 

@@ -18,20 +18,23 @@ from __future__ import annotations
 
 import asyncio
 import logging
+import math
 from collections.abc import Callable, Coroutine
 from concurrent.futures import Executor
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 from starlette.websockets import WebSocket
 
 from topowrestle import __version__
 from topowrestle.body import Skeleton
 from topowrestle.control import move_format
 from topowrestle.control.moves import Move
+from topowrestle.control.postures import MAX_REACH, MIN_WRITHE, PostureError
 from topowrestle.editor.library import SIGMA, parse_draft
-from topowrestle.editor.solver import SETTLE_TICKS, EditorSolver
+from topowrestle.editor.solver import MODES, SETTLE_TICKS, TOLERANCE, EditorSolver
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
 from topowrestle.fsm.solve import DT
 from topowrestle.match.errors import ErrorCode
@@ -39,7 +42,7 @@ from topowrestle.match.metrics import Metrics
 from topowrestle.match.settings import Settings
 from topowrestle.match.views import PROTOCOL_VERSION
 from topowrestle.net.base import SocketSession
-from topowrestle.net.protocol import FieldSpec, MessageSpec, Protocol, encode, ping_spec
+from topowrestle.net.protocol import FieldSpec, MessageSpec, Protocol, ProtocolError, encode, ping_spec
 
 log = logging.getLogger("topowrestle.net")
 
@@ -53,6 +56,7 @@ class Draft:
     seq: int
     move: Move
     selected: int
+    mode: str = "tune"
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,8 +64,39 @@ class Reset:
     pass
 
 
-def editor_messages(skeleton: Skeleton) -> list[MessageSpec]:
+@dataclass(frozen=True, slots=True)
+class PoseDrag:
+    wrestler: int  # 0 attacker, 1 defender
+    drag: int
+    segment: int
+    fraction: float
+    target: tuple[float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class PoseRelease:
+    wrestler: int
+    drag: int
+
+
+@dataclass(frozen=True, slots=True)
+class Place:
+    x: float
+    y: float
+    yaw: float
+
+
+#: Wire names of the two wrestlers in pose messages (their indices in the editor's Duel).
+WRESTLERS = ("attacker", "defender")
+#: How far from the defender the attacker may be placed (m, each of x and y): ``postures.MAX_REACH``.
+PLACE_EXTENT = MAX_REACH
+
+
+def editor_messages(skeleton: Skeleton, settings: Settings) -> list[MessageSpec]:
     """Every client → server message of the posture editor."""
+    ext = settings.arena_half_extent_m
+    wrestler = FieldSpec("choice", "whose segment: attacker or defender", choices=WRESTLERS)
+    drag = FieldSpec("int", "the client's id for this drag (one per pointer)", lo=0, hi=settings.max_drags - 1)
     return [
         MessageSpec("draft", "the move being edited; the server solves the newest one", {
             "seq": FieldSpec("int", "the client's revision number, echoed in editor_frame.seq", lo=0, hi=SEQ_MAX),
@@ -69,8 +104,28 @@ def editor_messages(skeleton: Skeleton) -> list[MessageSpec]:
                                      "density}]} as in a move file", parse=lambda v: parse_draft(v, skeleton)),
             "selected": FieldSpec("int", "the tangle whose writhe matrix editor_frame carries", required=False,
                                   default=0, lo=0, hi=MAX_TANGLES - 1),
-        }, lambda v: Draft(v["seq"], v["move"], v["selected"])),
-        MessageSpec("reset", "solve the draft again from its start placement", {}, lambda v: Reset()),
+            "mode": FieldSpec("choice", "tune: the attacker QP tracks the tangles; pose: the user drags both "
+                                        "wrestlers and the tangles only name the chosen pairs",
+                              required=False, default="tune", choices=MODES),
+        }, lambda v: Draft(v["seq"], v["move"], v["selected"], v["mode"])),
+        MessageSpec("reset", "solve the draft again from its start placement (unposed)", {}, lambda v: Reset()),
+        MessageSpec("pose_drag", "start or move a drag of either wrestler's segment (the match's drag IK)", {
+            "wrestler": wrestler, "drag": drag,
+            "segment": FieldSpec("int", "segment index in skeleton.segments", lo=0, hi=skeleton.n_segments - 1,
+                                 range_code=ErrorCode.UNKNOWN_SEGMENT),
+            "fraction": FieldSpec("number", "where along the segment, 0 start … 1 end", lo=0.0, hi=1.0),
+            "target": FieldSpec("vec3", "world point the segment point is pulled toward, metres (the defender "
+                                        "stands at the origin facing +x)",
+                                bounds=((-ext, ext), (-ext, ext), (settings.arena_floor_m, settings.arena_ceiling_m))),
+        }, lambda v: PoseDrag(WRESTLERS.index(v["wrestler"]), v["drag"], v["segment"], v["fraction"], v["target"])),
+        MessageSpec("pose_release", "let go of a drag (the limb stays where it is)", {"wrestler": wrestler,
+                                                                                       "drag": drag},
+                    lambda v: PoseRelease(WRESTLERS.index(v["wrestler"]), v["drag"])),
+        MessageSpec("place", "move and turn the attacker, its pose kept (defender's root frame)", {
+            "x": FieldSpec("number", "pelvis x, metres forward of the defender's", lo=-PLACE_EXTENT, hi=PLACE_EXTENT),
+            "y": FieldSpec("number", "pelvis y, metres to the defender's left", lo=-PLACE_EXTENT, hi=PLACE_EXTENT),
+            "yaw": FieldSpec("number", "heading relative to the defender's, radians", lo=-math.pi, hi=math.pi),
+        }, lambda v: Place(v["x"], v["y"], v["yaw"])),
         ping_spec(),
     ]
 
@@ -84,6 +139,8 @@ def editor_info(settings: Settings, skeleton: Skeleton) -> dict:
     return {
         "protocol": PROTOCOL_VERSION, "server_version": __version__, "ws": EDITOR_WS_PATH,
         "editor_hz": settings.editor_hz, "tick_hz": 1.0 / DT, "settle_ticks": SETTLE_TICKS,
+        "tolerance": TOLERANCE, "modes": list(MODES), "wrestlers": list(WRESTLERS), "max_drags": settings.max_drags,
+        "place_extent": PLACE_EXTENT, "tangled_writhe": MIN_WRITHE,
         "format": spec, "chains": spec["chains"], "relations": spec["relations"],
         "ranges": {**spec["ranges"], "distance": [move_format.DISTANCE[0], ENGAGE_DISTANCE], "sigma": SIGMA},
         "limits": {"max_message_bytes": settings.max_message_bytes, "rate_per_s": settings.editor_rate_per_s,
@@ -113,6 +170,10 @@ class EditorSession(SocketSession):
         self.solver = EditorSolver(self.skeleton, settings.solver)
         self.pending: Draft | None = None
         self.reset_asked = False
+        #: Pose messages received since the last frame, applied in order before the next one (between
+        #: solves: the solver is never touched while its thread steps it). Newer moves of one drag
+        #: replace older ones; a burst beyond ``MAX_POSE_QUEUE`` keeps the newest.
+        self.pose_queue: list[PoseDrag | PoseRelease | Place] = []
         self._wake = asyncio.Event()
 
     # ------------------------------------------------------------------ SocketSession
@@ -135,7 +196,31 @@ class EditorSession(SocketSession):
             self.pending = msg  # only the newest draft matters: the solver picks it up at its next frame
         elif isinstance(msg, Reset):
             self.reset_asked = True
+            self.pose_queue.clear()  # a reset undoes the pose anyway
+        elif isinstance(msg, PoseDrag | PoseRelease | Place):
+            if isinstance(msg, PoseDrag | Place):  # only the newest target of a drag / placement matters
+                self.pose_queue = [m for m in self.pose_queue if not _supersedes(msg, m)]
+            self.pose_queue = [*self.pose_queue, msg][-MAX_POSE_QUEUE:]
         self._wake.set()
+
+    def _apply_pose(self) -> None:
+        """Apply the queued pose messages (before a frame's solve, on the event loop). One the solver
+        refuses — no draft yet, a placement inside the defender — is answered with an ``error`` saying
+        why (``bad_field``, a violation like any invalid field) and the session goes on."""
+        queue, self.pose_queue = self.pose_queue, []
+        for msg in queue:
+            try:
+                if self.solver.move is None:
+                    raise ValueError("send a draft first: there is nothing to pose yet")
+                if isinstance(msg, PoseDrag):
+                    self.solver.drag(msg.wrestler, msg.drag, msg.segment, msg.fraction, np.array(msg.target))
+                elif isinstance(msg, PoseRelease):
+                    self.solver.release(msg.wrestler, msg.drag)
+                else:
+                    self.solver.place(msg.x, msg.y, msg.yaw)
+            except (ValueError, PostureError) as exc:  # PostureError is a ValueError; named for the reader
+                kind = {PoseDrag: "pose_drag", PoseRelease: "pose_release", Place: "place"}[type(msg)]
+                self.on_violation(ProtocolError(ErrorCode.BAD_FIELD, f"{kind}: {exc}"), None)
 
     # ------------------------------------------------------------------ solving
     async def _solve_forever(self) -> None:
@@ -144,16 +229,19 @@ class EditorSession(SocketSession):
         ticks = max(1, round(period / DT))  # builder ticks per frame: the solve runs in real time
         deadline = loop.time()
         while True:
-            if self.pending is None and not self.reset_asked and (self.solver.move is None or self.solver.settled):
+            if self.pending is None and not self.reset_asked and not self.pose_queue \
+                    and (self.solver.move is None or self.solver.stopped):
                 self._wake.clear()
                 await self._wake.wait()
                 deadline = loop.time()
             if self.pending is not None:
                 draft, self.pending = self.pending, None
-                self.solver.set_draft(draft.move, draft.selected, draft.seq)
+                self.solver.set_draft(draft.move, draft.selected, draft.seq, draft.mode)
             if self.reset_asked:
                 self.reset_asked = False
                 self.solver.reset()
+            if self.pose_queue:
+                self._apply_pose()
             if self.solver.move is None:
                 continue  # a reset before any draft: nothing to solve yet
             try:
@@ -169,3 +257,15 @@ class EditorSession(SocketSession):
         """In an editor thread: advance the solve and build the frame (the solver is this session's own)."""
         self.solver.advance(ticks, self.services.turn)
         return self.solver.frame()
+
+
+#: Pose messages kept between two frames at most (the rate limit allows ~2 per frame).
+MAX_POSE_QUEUE = 16
+
+
+def _supersedes(new: PoseDrag | Place, old: PoseDrag | PoseRelease | Place) -> bool:
+    """Whether queued ``old`` is made pointless by ``new``: a later target of the same drag (same
+    segment), or a later placement."""
+    if isinstance(new, Place):
+        return isinstance(old, Place)
+    return isinstance(old, PoseDrag) and (old.wrestler, old.drag, old.segment) == (new.wrestler, new.drag, new.segment)

@@ -43,7 +43,7 @@ class GameServer:
         self.editor_executor = ThreadPoolExecutor(max(1, self.settings.max_editor_sessions),
                                                   thread_name_prefix="editor")
         self.editor = EditorServices(
-            self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton)),
+            self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton, self.settings)),
             self.editor_executor,
             functools.partial(taking_turns, self.manager.tick_gate, self.settings.tick_gate_wait_s))
 
