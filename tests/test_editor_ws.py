@@ -58,7 +58,7 @@ async def test_the_draft_is_solved_live_and_streamed_with_its_writhe_matrix(serv
         assert first["seq"] == 7 and first["selected"] == 0 and not first["settled"]
         assert len(first["segments"]) == 2 * 20 * 2 * 3 * 4 and len(first["q"]) == 2 * 42 * 4
         frames, started = [first], time.monotonic()
-        while not frames[-1]["settled"]:
+        while not frames[-1]["stopped"]:
             frames.append(await receive(ws, "editor_frame"))
         seconds = time.monotonic() - started
         last = frames[-1]
@@ -66,6 +66,7 @@ async def test_the_draft_is_solved_live_and_streamed_with_its_writhe_matrix(serv
         assert tangle["target"] == [0.38, 0.05, 0.05, -0.4]
         assert tangle["current"][0] == pytest.approx(0.38, abs=0.03), "the attacker QP reached the writhe"
         assert last["progress"] > 0.9 and last["tick"] == welcome["settle_ticks"]
+        assert last["settled"] and last["misses"] == [], "every coordinate within tolerance of its target"
         matrix = last["matrix"]
         values = np.frombuffer(bytes(matrix["values"]), "<f4").reshape(matrix["rows"], matrix["cols"])
         target = np.frombuffer(bytes(matrix["target"]), "<f4").reshape(4, 2)
@@ -108,6 +109,82 @@ async def test_invalid_drafts_are_refused_with_bad_field_and_the_session_goes_on
         await send(ws, {"type": "draft", "seq": 1, "move": move})
         error = await receive(ws, "error")
         assert error["code"] == "bad_field" and says in error["message"], error
+        await send(ws, {"type": "draft", "seq": 2, "move": DRAFT})
+        assert (await receive(ws, "editor_frame"))["seq"] == 2
+
+
+async def test_both_wrestlers_are_posed_by_drags_and_the_posture_saves_as_a_move(server):
+    async with connect(editor_url(server)) as ws:
+        welcome = await receive(ws, "editor_welcome")
+        assert welcome["wrestlers"] == ["attacker", "defender"] and welcome["modes"] == ["tune", "pose"]
+        await send(ws, {"type": "draft", "seq": 1, "move": DRAFT, "mode": "pose"})
+        frame = await receive(ws, "editor_frame")
+        assert frame["mode"] == "pose" and not frame["posed"] and frame["posture"] is None
+        segments = np.frombuffer(bytes(frame["segments"]), "<f4").reshape(2, 20, 2, 3)
+        hand = 13  # hand_r (shared/skeleton.json order; the defender's left hand is 9)
+        defender_hand = segments[1, 9, 1]
+        for target in ([0.0, -0.3, 1.45], [0.2, -0.15, 1.45], [0.2, 0.1, 1.45]):
+            for _ in range(12):
+                await send(ws, {"type": "pose_drag", "wrestler": "attacker", "drag": 0, "segment": hand,
+                                "fraction": 1.0, "target": target})
+                await send(ws, {"type": "pose_drag", "wrestler": "defender", "drag": 1, "segment": 9,
+                                "fraction": 1.0, "target": [*(defender_hand[:2] + [0.2, 0.0]), 1.3]})
+                await asyncio.sleep(0.06)
+        await send(ws, {"type": "pose_release", "wrestler": "attacker", "drag": 0})
+        await send(ws, {"type": "pose_release", "wrestler": "defender", "drag": 1})
+        frame = await receive(ws, "editor_frame")
+        while not frame["stopped"]:
+            frame = await receive(ws, "editor_frame")
+        posed = np.frombuffer(bytes(frame["segments"]), "<f4").reshape(2, 20, 2, 3)
+        assert posed[1, 9, 1, 2] > defender_hand[2] + 0.2, "the defender's hand was lifted by its drag"
+        assert np.linalg.norm(posed[0, hand, 1] - segments[0, hand, 1]) > 0.3, "the attacker's hand moved"
+        chains = frame["pairs"]["chains"]
+        w = frame["pairs"]["coords"][chains.index("right_arm")][chains.index("neck_head")][0]
+        assert w > 0.1, f"the posed arm wraps the neck (w = {w})"
+        assert frame["posed"] and frame["posture_problem"] is None
+        status, body = server.request("POST", "/api/editor/moves", {"move": {
+            "format": 1, "name": "ws_posed", "display_name": "Posed over the wire", "start": DRAFT["start"],
+            "tangles": [{"attacker": "right_arm", "defender": "neck_head"}], "designed_posture": frame["posture"]}})
+        assert status == 201, body
+        assert body["move"]["designed_posture"]["attacker"]["root"] == frame["posture"]["attacker"]["root"]
+        assert body["move"]["tangles"] == [{"attacker": "right_arm", "defender": "neck_head"}]
+
+
+@pytest.mark.parametrize("message, says", [
+    ({"type": "pose_drag", "wrestler": "referee", "drag": 0, "segment": 13, "fraction": 1.0,
+      "target": [0, 0, 1]}, "wrestler"),
+    ({"type": "pose_drag", "wrestler": "attacker", "drag": 0, "segment": 20, "fraction": 1.0,
+      "target": [0, 0, 1]}, "segment"),
+    ({"type": "pose_drag", "wrestler": "attacker", "drag": 0, "segment": 13, "fraction": 1.0,
+      "target": [0, math.nan, 1]}, "target"),
+    ({"type": "pose_drag", "wrestler": "defender", "drag": 9, "segment": 13, "fraction": 1.0,
+      "target": [0, 0, 1]}, "drag"),
+    ({"type": "place", "x": 0.0, "y": 0.0, "yaw": 0.0}, "inside the defender"),
+    ({"type": "place", "x": -3.0, "y": 0.0, "yaw": 0.0}, "x"),
+    ({"type": "place", "x": -0.5, "y": 0.0}, "yaw"),
+    ({"type": "draft", "seq": 3, "move": DRAFT, "mode": "dance"}, "mode"),
+])
+async def test_invalid_pose_messages_are_refused_and_the_session_goes_on(server, message, says):
+    async with connect(editor_url(server)) as ws:
+        await receive(ws, "editor_welcome")
+        await send(ws, {"type": "draft", "seq": 1, "move": DRAFT, "mode": "pose"})
+        await receive(ws, "editor_frame")
+        await send(ws, message)
+        error = await receive(ws, "error")
+        assert error["code"] in ("bad_field", "unknown_segment") and says in error["message"], error
+        await send(ws, {"type": "place", "x": -0.6, "y": 0.1, "yaw": 0.2})
+        frame = await receive(ws, "editor_frame")
+        while not frame["posed"]:
+            frame = await receive(ws, "editor_frame")
+        assert frame["posture"]["attacker"]["root"]["yaw"] == pytest.approx(0.2)
+
+
+async def test_pose_messages_before_any_draft_are_refused(server):
+    async with connect(editor_url(server)) as ws:
+        await receive(ws, "editor_welcome")
+        await send(ws, {"type": "place", "x": -0.6, "y": 0.0, "yaw": 0.0})
+        error = await receive(ws, "error")
+        assert error["code"] == "bad_field" and "draft first" in error["message"]
         await send(ws, {"type": "draft", "seq": 2, "move": DRAFT})
         assert (await receive(ws, "editor_frame"))["seq"] == 2
 
@@ -196,7 +273,7 @@ def test_protocol_md_documents_every_editor_message_field_and_code():
     doc = (SHARED_DIR / "protocol.md").read_text()
     editor = doc.split("## 10. Posture editor")[1]
     skeleton = load_skeleton()
-    for spec in editor_messages(skeleton):
+    for spec in editor_messages(skeleton, Settings()):
         assert f"| `{spec.type}` |" in doc, spec.type
         for name in spec.fields:
             assert f"`{name}`" in editor, f"{spec.type}.{name}"
@@ -211,3 +288,5 @@ def test_protocol_md_documents_every_editor_message_field_and_code():
             assert f"`{key}`" in editor, key
     for key in payloads[0]["matrix"]:
         assert f"{key}" in editor, key
+    for key in payloads[0]["pairs"]:
+        assert f"`{key}`" in editor, key
