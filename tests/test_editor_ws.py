@@ -123,13 +123,14 @@ async def test_both_wrestlers_are_posed_by_drags_and_the_posture_saves_as_a_move
         segments = np.frombuffer(bytes(frame["segments"]), "<f4").reshape(2, 20, 2, 3)
         hand = 13  # hand_r (shared/skeleton.json order; the defender's left hand is 9)
         defender_hand = segments[1, 9, 1]
+        # Two messages per 0.12 s: within this server's 20 messages/s (a dropped release would leave a drag on).
         for target in ([0.0, -0.3, 1.45], [0.2, -0.15, 1.45], [0.2, 0.1, 1.45]):
-            for _ in range(12):
+            for _ in range(6):
                 await send(ws, {"type": "pose_drag", "wrestler": "attacker", "drag": 0, "segment": hand,
                                 "fraction": 1.0, "target": target})
                 await send(ws, {"type": "pose_drag", "wrestler": "defender", "drag": 1, "segment": 9,
                                 "fraction": 1.0, "target": [*(defender_hand[:2] + [0.2, 0.0]), 1.3]})
-                await asyncio.sleep(0.06)
+                await asyncio.sleep(0.12)
         await send(ws, {"type": "pose_release", "wrestler": "attacker", "drag": 0})
         await send(ws, {"type": "pose_release", "wrestler": "defender", "drag": 1})
         frame = await receive(ws, "editor_frame")
@@ -149,6 +150,17 @@ async def test_both_wrestlers_are_posed_by_drags_and_the_posture_saves_as_a_move
         assert body["move"]["designed_posture"]["attacker"]["root"] == frame["posture"]["attacker"]["root"]
         assert body["move"]["tangles"] == [{"attacker": "right_arm", "defender": "neck_head"}]
 
+        # Edited again: a reset undoes the pose, the saved posture puts it back.
+        await send(ws, {"type": "reset"})
+        frame = await receive(ws, "editor_frame")
+        assert not frame["posed"]
+        await send(ws, {"type": "load_posture", "posture": body["move"]["designed_posture"]})
+        frame = await receive(ws, "editor_frame")
+        while not frame["posed"]:
+            frame = await receive(ws, "editor_frame")
+        w_again = frame["pairs"]["coords"][chains.index("right_arm")][chains.index("neck_head")][0]
+        assert w_again == pytest.approx(w, abs=0.02)
+
 
 @pytest.mark.parametrize("message, says", [
     ({"type": "pose_drag", "wrestler": "referee", "drag": 0, "segment": 13, "fraction": 1.0,
@@ -163,6 +175,9 @@ async def test_both_wrestlers_are_posed_by_drags_and_the_posture_saves_as_a_move
     ({"type": "place", "x": -3.0, "y": 0.0, "yaw": 0.0}, "x"),
     ({"type": "place", "x": -0.5, "y": 0.0}, "yaw"),
     ({"type": "draft", "seq": 3, "move": DRAFT, "mode": "dance"}, "mode"),
+    ({"type": "load_posture", "posture": {"attacker": {"joints": {"elbow_r_flex": 9.0}}, "defender": {}}},
+     "elbow_r_flex must lie in its range"),
+    ({"type": "load_posture", "posture": {"attacker": {}, "defender": {}}}, "inside the defender"),
 ])
 async def test_invalid_pose_messages_are_refused_and_the_session_goes_on(server, message, says):
     async with connect(editor_url(server)) as ws:

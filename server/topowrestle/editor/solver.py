@@ -32,7 +32,7 @@ import numpy as np
 from topowrestle.body import Skeleton
 from topowrestle.control.duel import Duel
 from topowrestle.control.moves import Move
-from topowrestle.control.postures import PostureError, parse_designed_posture
+from topowrestle.control.postures import DesignedPosture, PostureError, parse_designed_posture
 from topowrestle.control.qp import DEFAULT_SOLVER
 from topowrestle.control.simulate import start_configurations
 from topowrestle.control.tasks import Tangle, tangle_block
@@ -154,6 +154,16 @@ class EditorSolver:
         q_att = replaced_attacker(self.skeleton, q_att, q_def, x, y, yaw)
         # A fresh Duel on the moved bodies: new foot anchors under the new placement, no drags.
         self.duel = Duel(self.skeleton, q_att, q_def, dt=DT, solver=self.solver)
+        self.duel.set_roles(ATTACKER, move if self.mode == "tune" else None)
+        self.posed = True
+        self._hold_pose()
+        self.ticks = 0
+
+    def load(self, posture: DesignedPosture) -> None:
+        """Put both bodies into ``posture`` (a saved move's ``designed_posture``, validated): the defender
+        at the origin facing +x, as it was posed. The bodies count as posed."""
+        _, move = self._solving()
+        self.duel = Duel(self.skeleton, *posture.configurations(self.skeleton), dt=DT, solver=self.solver)
         self.duel.set_roles(ATTACKER, move if self.mode == "tune" else None)
         self.posed = True
         self._hold_pose()

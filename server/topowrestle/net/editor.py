@@ -32,7 +32,7 @@ from topowrestle import __version__
 from topowrestle.body import Skeleton
 from topowrestle.control import move_format
 from topowrestle.control.moves import Move
-from topowrestle.control.postures import MAX_REACH, MIN_WRITHE, PostureError
+from topowrestle.control.postures import MAX_REACH, MIN_WRITHE, DesignedPosture, PostureError, parse_designed_posture
 from topowrestle.editor.library import SIGMA, parse_draft
 from topowrestle.editor.solver import MODES, SETTLE_TICKS, TOLERANCE, EditorSolver
 from topowrestle.fsm.relation import ENGAGE_DISTANCE
@@ -77,6 +77,11 @@ class PoseDrag:
 class PoseRelease:
     wrestler: int
     drag: int
+
+
+@dataclass(frozen=True, slots=True)
+class LoadPosture:
+    posture: DesignedPosture
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,6 +131,10 @@ def editor_messages(skeleton: Skeleton, settings: Settings) -> list[MessageSpec]
             "y": FieldSpec("number", "pelvis y, metres to the defender's left", lo=-PLACE_EXTENT, hi=PLACE_EXTENT),
             "yaw": FieldSpec("number", "heading relative to the defender's, radians", lo=-math.pi, hi=math.pi),
         }, lambda v: Place(v["x"], v["y"], v["yaw"])),
+        MessageSpec("load_posture", "put both bodies into a saved move's designed posture (to edit it again)", {
+            "posture": FieldSpec("map", "a designed_posture object as in a move file",
+                                 parse=lambda v: parse_designed_posture(v, skeleton)),
+        }, lambda v: LoadPosture(v["posture"])),
         ping_spec(),
     ]
 
@@ -144,7 +153,8 @@ def editor_info(settings: Settings, skeleton: Skeleton) -> dict:
         "format": spec, "chains": spec["chains"], "relations": spec["relations"],
         "ranges": {**spec["ranges"], "distance": [move_format.DISTANCE[0], ENGAGE_DISTANCE], "sigma": SIGMA},
         "limits": {"max_message_bytes": settings.max_message_bytes, "rate_per_s": settings.editor_rate_per_s,
-                   "idle_s": settings.editor_idle_s},
+                   "idle_s": settings.editor_idle_s, "arena_half_extent_m": settings.arena_half_extent_m,
+                   "arena_floor_m": settings.arena_floor_m, "arena_ceiling_m": settings.arena_ceiling_m},
     }
 
 
@@ -173,7 +183,7 @@ class EditorSession(SocketSession):
         #: Pose messages received since the last frame, applied in order before the next one (between
         #: solves: the solver is never touched while its thread steps it). Newer moves of one drag
         #: replace older ones; a burst beyond ``MAX_POSE_QUEUE`` keeps the newest.
-        self.pose_queue: list[PoseDrag | PoseRelease | Place] = []
+        self.pose_queue: list[PoseDrag | PoseRelease | Place | LoadPosture] = []
         self._wake = asyncio.Event()
 
     # ------------------------------------------------------------------ SocketSession
@@ -197,7 +207,7 @@ class EditorSession(SocketSession):
         elif isinstance(msg, Reset):
             self.reset_asked = True
             self.pose_queue.clear()  # a reset undoes the pose anyway
-        elif isinstance(msg, PoseDrag | PoseRelease | Place):
+        elif isinstance(msg, PoseDrag | PoseRelease | Place | LoadPosture):
             if isinstance(msg, PoseDrag | Place):  # only the newest target of a drag / placement matters
                 self.pose_queue = [m for m in self.pose_queue if not _supersedes(msg, m)]
             self.pose_queue = [*self.pose_queue, msg][-MAX_POSE_QUEUE:]
@@ -216,10 +226,13 @@ class EditorSession(SocketSession):
                     self.solver.drag(msg.wrestler, msg.drag, msg.segment, msg.fraction, np.array(msg.target))
                 elif isinstance(msg, PoseRelease):
                     self.solver.release(msg.wrestler, msg.drag)
+                elif isinstance(msg, LoadPosture):
+                    self.solver.load(msg.posture)
                 else:
                     self.solver.place(msg.x, msg.y, msg.yaw)
             except (ValueError, PostureError) as exc:  # PostureError is a ValueError; named for the reader
-                kind = {PoseDrag: "pose_drag", PoseRelease: "pose_release", Place: "place"}[type(msg)]
+                kind = {PoseDrag: "pose_drag", PoseRelease: "pose_release", Place: "place",
+                        LoadPosture: "load_posture"}[type(msg)]
                 self.on_violation(ProtocolError(ErrorCode.BAD_FIELD, f"{kind}: {exc}"), None)
 
     # ------------------------------------------------------------------ solving
@@ -263,7 +276,7 @@ class EditorSession(SocketSession):
 MAX_POSE_QUEUE = 16
 
 
-def _supersedes(new: PoseDrag | Place, old: PoseDrag | PoseRelease | Place) -> bool:
+def _supersedes(new: PoseDrag | Place, old: PoseDrag | PoseRelease | Place | LoadPosture) -> bool:
     """Whether queued ``old`` is made pointless by ``new``: a later target of the same drag (same
     segment), or a later placement."""
     if isinstance(new, Place):
