@@ -166,3 +166,17 @@ def test_bad_drags_are_refused_and_the_solver_goes_on(skeleton):
     solver.release(1, 3)  # letting go of nothing is no error
     solver.advance(2)
     assert solver.frame()["tick"] == 2
+
+
+def test_a_drafts_shape_checks_pass_or_fail_on_the_posed_bodies(skeleton, posed):
+    shape = [{"check": "near", "part": {"attacker": "right_hand"}, "to": {"defender": "head"}, "within_cm": 25,
+              "says": "the right hand is at the defender's head"},
+             {"check": "near", "part": {"attacker": "left_hand"}, "to": {"defender": "head"}, "within_cm": 5,
+              "says": "the left hand is at the defender's head"}]
+    draft = parse_draft({"start": START, "tangles": [ARM_NECK], "shape": shape}, skeleton)
+    posed.set_draft(draft, 0, 9, "pose")
+    near, far = posed.frame()["shape"]
+    assert near["passed"] and near["says"] == shape[0]["says"] and near["measured"] <= 25
+    assert not far["passed"] and far["measured"] > 5 and far["needed"] == "≤ 5 cm"
+    posed.set_draft(parse_draft({"start": START, "tangles": [ARM_NECK]}, skeleton), 0, 10, "pose")
+    assert posed.frame()["shape"] == []

@@ -37,8 +37,8 @@ from topowrestle.fsm.relation import ENGAGE_DISTANCE
 SIGMA = WritheBound().sigma
 #: Fields a saved move may have (``format`` optional): anything else is refused, not silently dropped.
 MOVE_FIELDS = frozenset({"format", "name", "display_name", "description", "start", "tangles", "grips",
-                         "designed_posture"})
-DRAFT_FIELDS = frozenset({"start", "tangles", "grips", "designed_posture"})
+                         "designed_posture", "shape"})
+DRAFT_FIELDS = frozenset({"start", "tangles", "grips", "designed_posture", "shape"})
 
 #: HTTP status of each library error code (documented in shared/protocol.md §10).
 ERROR_STATUS = {
@@ -72,9 +72,9 @@ def writhe_limit(skeleton: Skeleton, attacker_chain: str, defender_chain: str) -
 
 def parse_draft(data: object, skeleton: Skeleton, name: str = "draft", display_name: str = "Draft",
                 description: str = "") -> Move:
-    """A draft ``{"start": {relation, distance}, "tangles": [...]}`` (optionally ``grips`` and a
-    ``designed_posture``, as in a move file) as a ``Move``; ``MoveError`` saying which field is wrong
-    otherwise. Besides the move format's rules (``parse_move``) a draft must start
+    """A draft ``{"start": {relation, distance}, "tangles": [...]}`` (optionally ``grips``, a
+    ``designed_posture`` and ``shape`` checks, as in a move file) as a ``Move``; ``MoveError`` saying
+    which field is wrong otherwise. Besides the move format's rules (``parse_move``) a draft must start
     within the FSM's engage distance and ask each chain pair for a writhe it can reach."""
     if not isinstance(data, dict):
         raise MoveError("a draft must be an object with start and tangles")

@@ -15,8 +15,8 @@ moves or turns the attacker (``place``). While posing, each wrestler's joint ref
 pose, so a limb let go stays where it was put instead of drifting back to the stance. Once posed, the
 bodies are the user's: a change of the start placement no longer restarts them (``reset`` does), and
 tune mode steers the posed attacker from there, holding the posed joints as its reference. Every frame
-carries the coordinates of all 6 × 6 chain pairs and, once posed, the ``designed_posture`` measured
-from the two bodies.
+carries the coordinates of all 6 × 6 chain pairs, once posed the ``designed_posture`` measured from the
+two bodies, and for a draft with ``shape`` checks (``control/shapes.py``) each check's verdict on them.
 
 Each session owns its ``EditorSolver``: nothing here is shared with matches or other sessions.
 """
@@ -34,6 +34,7 @@ from topowrestle.control.duel import Duel
 from topowrestle.control.moves import Move
 from topowrestle.control.postures import DesignedPosture, PostureError, parse_designed_posture
 from topowrestle.control.qp import DEFAULT_SOLVER
+from topowrestle.control.shapes import check_shape
 from topowrestle.control.simulate import start_configurations
 from topowrestle.control.tasks import Tangle, tangle_block
 from topowrestle.editor.posing import chain_pair_table, posture_dict, replaced_attacker
@@ -247,6 +248,8 @@ class EditorSolver:
             "matrix": {"rows": n1, "cols": n2, "values": np.asarray(block, POSE_DTYPE).tobytes(),
                        "target": np.asarray(target, POSE_DTYPE).tobytes()},
             "pairs": chain_pair_table(self.skeleton, T).payload(),
+            "shape": [r.to_dict() for r in check_shape(self.skeleton, move, duel.q(ATTACKER), duel.q(DEFENDER))]
+            if move.shape else [],
             "posed": self.posed, "posture": posture, "posture_problem": self.posture_problem(posture),
             "solve_ms": round(1000 * self.solve_seconds, 2),
         }
