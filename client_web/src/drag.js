@@ -8,21 +8,24 @@
 import { Raycaster, Vector2, Vector3 } from 'three';
 import { rayPlane } from './geometry.js';
 
-/** At most this many drag_move messages per drag and second: the server's rate limit is ~120/s. */
+/** At most this many drag_move messages per drag and second (default): the match's rate limit is ~120/s. */
 const SEND_HZ = 30;
 
 export class DragController {
   /**
    * @param {import('./stage.js').Stage} stage
    * @param {{
-   *   target: () => import('./wrestler-mesh.js').WrestlerMesh | null,  the draggable wrestler (yours)
+   *   target: () => WrestlerMesh | WrestlerMesh[] | null,  the draggable wrestler (yours), or several
+   *     (the posture editor poses both: the nearest hit wins, and onStart is told which)
    *   bounds: {halfExtent: number, floor: number, ceiling: number},     where the server accepts targets
    *   maxDrags: number,
-   *   onStart: (drag: number, segment: number, fraction: number, target: number[]) => void,
+   *   onStart: (drag: number, segment: number, fraction: number, target: number[], mesh: WrestlerMesh) => void,
    *   onMove: (drag: number, target: number[]) => void,
    *   onEnd: (drag: number) => void,
    *   onHover: (segment: number | null) => void,
+   *   sendHz?: number,  drag moves per drag and second (default SEND_HZ)
    * }} options
+   * @typedef {import('./wrestler-mesh.js').WrestlerMesh} WrestlerMesh
    */
   constructor(stage, options) {
     this.stage = stage;
@@ -49,10 +52,10 @@ export class DragController {
 
   /** The draggable segment under a client-space pointer position, or null. */
   pick(clientX, clientY) {
-    const mesh = this.options.target();
-    if (!mesh || !mesh.visible) return null;
+    const meshes = [this.options.target()].flat().filter((m) => m && m.visible);
+    if (!meshes.length) return null;
     this.aim(clientX, clientY);
-    const [hit] = this.raycaster.intersectObject(mesh, false);
+    const [hit] = this.raycaster.intersectObjects(meshes, false);
     return hit ?? null;
   }
 
@@ -69,9 +72,9 @@ export class DragController {
     while (used.has(drag)) drag += 1;
     const normal = this.stage.camera.getWorldDirection(new Vector3());
     const point = hit.point.clone();
-    this.drags.set(event.pointerId, { drag, segment: hit.instanceId, point, normal, pending: null, lastSentMs: 0 });
+    this.drags.set(event.pointerId, { drag, segment: hit.instanceId, mesh: hit.object, point, normal, pending: null, lastSentMs: 0 });
     this.stage.controls.enabled = false;
-    this.options.onStart(drag, hit.instanceId, hit.fraction, this.clamp(point));
+    this.options.onStart(drag, hit.instanceId, hit.fraction, this.clamp(point), hit.object);
   }
 
   move(event) {
@@ -117,7 +120,7 @@ export class DragController {
   /** Sends the newest target of each drag, at most SEND_HZ times a second; call it every frame too. */
   flush(nowMs) {
     for (const state of this.drags.values()) {
-      if (!state.pending || nowMs - state.lastSentMs < 1000 / SEND_HZ) continue;
+      if (!state.pending || nowMs - state.lastSentMs < 1000 / (this.options.sendHz ?? SEND_HZ)) continue;
       this.options.onMove(state.drag, state.pending);
       state.pending = null;
       state.lastSentMs = nowMs;

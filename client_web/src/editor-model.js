@@ -99,25 +99,150 @@ export function removeTangle(draft, index) {
   return { ...draft, tangles: draft.tangles.filter((_, k) => k !== index) };
 }
 
-/** A saved move (its file's fields) as a draft to edit again: placement and tangles, copied. */
+/**
+ * A saved move (its file's fields) as a draft to edit again: placement, tangles, grips and shape checks,
+ * copied. A posed move's tangles name only their chains (the goals come from its posture): they start at
+ * 0 here and the posture itself is loaded into the bodies (`load_posture`).
+ */
 export function draftFromMove(move) {
-  return {
+  const draft = {
     start: { relation: move.start.relation, distance: move.start.distance },
-    tangles: move.tangles.map((t) => ({ attacker: t.attacker, defender: t.defender, writhe: t.writhe,
-      center: [t.center[0], t.center[1]], density: t.density })),
+    tangles: move.tangles.map((t) => ({ attacker: t.attacker, defender: t.defender, writhe: t.writhe ?? 0,
+      center: t.center ? [t.center[0], t.center[1]] : [0, 0], density: t.density ?? 0 })),
+  };
+  if (move.grips?.length) draft.grips = move.grips.map((g) => ({ hand: g.hand, to: { ...g.to } }));
+  if (move.shape?.length) draft.shape = move.shape.map((c) => structuredClone(c));
+  return draft;
+}
+
+/** The `draft` message (shared/protocol.md §10); `mode` "tune" (the QP tracks the targets) or "pose". */
+export function draftMessage(seq, draft, selected, mode = 'tune') {
+  return { type: 'draft', seq, selected, mode, move: draft };
+}
+
+/**
+ * The body of POST /api/editor/moves. With a `posture` (the frame's `designed_posture`, once the
+ * bodies were posed) the move carries it and its tangles name only their chains: their goals are
+ * measured on the posture. Grips and shape checks go with the move when it has them.
+ */
+export function saveRequest(info, draft, { name, displayName, description = '', replace = false }, posture = null) {
+  const move = { format: info.format.format, name, display_name: displayName.trim(), start: draft.start, tangles: draft.tangles };
+  if (posture) {
+    move.tangles = draft.tangles.map((t) => ({ attacker: t.attacker, defender: t.defender }));
+    move.designed_posture = posture;
+  }
+  if (draft.grips?.length) move.grips = draft.grips;
+  if (draft.shape?.length) move.shape = draft.shape;
+  if (description.trim()) move.description = description.trim();
+  return { move, replace };
+}
+
+// ------------------------------------------------------------------ posing both wrestlers
+
+/** The measured (w, c1, c2, d) of a chain pair in a frame's `pairs` table, or null. */
+export function pairCoords(pairs, attacker, defender) {
+  const i = pairs?.chains.indexOf(attacker) ?? -1;
+  const j = pairs?.chains.indexOf(defender) ?? -1;
+  return i < 0 || j < 0 ? null : pairs.coords[i][j];
+}
+
+/**
+ * The chain-pair table the page draws from a frame's `pairs`: rows the attacker chains, cells the
+ * defender chains, each with its coordinates, whether it is tangled (|w| ≥ `info.tangled_writhe`) and
+ * whether the draft has picked it as a tangle.
+ */
+export function pairTable(info, draft, pairs) {
+  const tangled = info.tangled_writhe ?? 0.05;
+  return pairs.chains.map((attacker, i) => ({
+    attacker,
+    cells: pairs.chains.map((defender, j) => {
+      const [w, c1, c2, d] = pairs.coords[i][j];
+      return { defender, w, c1, c2, d, tangled: Math.abs(w) >= tangled, picked: pairUsed(draft, attacker, defender) };
+    }),
+  }));
+}
+
+/** A tangle of `attacker` × `defender` whose targets are `coords` (measured), kept inside the sliders' ranges. */
+function tangleAt(info, attacker, defender, coords) {
+  const [w, c1, c2, d] = coords ?? [0, 0, 0, 0];
+  const limit = writheLimit(info, attacker, defender);
+  const [clo, chi] = info.ranges.center;
+  const [dlo, dhi] = info.ranges.density;
+  return {
+    attacker, defender, writhe: tidy(clamp(w, -limit, limit), STEPS.writhe),
+    center: [tidy(clamp(c1, clo, chi), STEPS.center), tidy(clamp(c2, clo, chi), STEPS.center)],
+    density: tidy(clamp(d, dlo, dhi), STEPS.density),
   };
 }
 
-/** The `draft` message (shared/protocol.md §10). */
-export function draftMessage(seq, draft, selected) {
-  return { type: 'draft', seq, selected, move: draft };
+/**
+ * Pick or unpick a chain pair as one of the move's tangles (a click on the table). A new one starts at
+ * its measured coordinates; the last one cannot be unpicked (a move has at least one tangle), nor more
+ * than the format's maximum picked: then the same draft comes back.
+ */
+export function togglePair(info, draft, attacker, defender, pairs) {
+  const index = draft.tangles.findIndex((t) => t.attacker === attacker && t.defender === defender);
+  if (index >= 0) return removeTangle(draft, index);
+  if (draft.tangles.length >= info.ranges.tangles[1]) return draft;
+  return { ...draft, tangles: [...draft.tangles, tangleAt(info, attacker, defender, pairCoords(pairs, attacker, defender))] };
 }
 
-/** The body of POST /api/editor/moves. */
-export function saveRequest(info, draft, { name, displayName, description = '', replace = false }) {
-  const move = { format: info.format.format, name, display_name: displayName.trim(), start: draft.start, tangles: draft.tangles };
-  if (description.trim()) move.description = description.trim();
-  return { move, replace };
+/** The draft with every tangle's targets set to where the posed bodies are (entering the sliders). */
+export function targetsFromPairs(info, draft, pairs) {
+  return { ...draft, tangles: draft.tangles.map((t) => tangleAt(info, t.attacker, t.defender, pairCoords(pairs, t.attacker, t.defender))) };
+}
+
+/**
+ * The attacker's placement in the defender's root frame — pelvis x, y (m) and heading (rad) relative to
+ * the defender's — from a frame's `q` (float32, both wrestlers' `dof` entries: root x, y, z, yaw first).
+ */
+export function placementOf(q, dof) {
+  const [ax, ay, , ayaw] = [q[0], q[1], q[2], q[3]];
+  const [dx, dy, , dyaw] = [q[dof], q[dof + 1], q[dof + 2], q[dof + 3]];
+  const c = Math.cos(dyaw);
+  const s = Math.sin(dyaw);
+  const yaw = Math.atan2(Math.sin(ayaw - dyaw), Math.cos(ayaw - dyaw));
+  return { x: c * (ax - dx) + s * (ay - dy), y: -s * (ax - dx) + c * (ay - dy), yaw };
+}
+
+/** The `place` message, each value inside the server's bounds (±`info.place_extent` m, ±π). */
+export function placeMessage(info, { x, y, yaw }) {
+  const e = info.place_extent ?? 1.5;
+  return { type: 'place', x: clamp(Number(x), -e, e), y: clamp(Number(y), -e, e), yaw: clamp(Number(yaw), -Math.PI, Math.PI) };
+}
+
+/** What a hand of the attacker grips in the draft: `{attacker: hand}`, `{defender: segment, …}` or null. */
+export function gripOf(draft, hand) {
+  return draft.grips?.find((g) => g.hand === hand)?.to ?? null;
+}
+
+/**
+ * The draft with `hand`'s grip set to `to` (null: no grip): the other hand (`{attacker: hand}`) or a
+ * defender segment's middle (`{defender: segment, fraction: 0.5}`). A hand gripping the other hand makes
+ * that hand's own grip the same lock, so it is written once.
+ */
+export function setGrip(draft, hand, to) {
+  let grips = (draft.grips ?? []).filter((g) => g.hand !== hand);
+  if (to?.attacker) grips = grips.filter((g) => !(g.hand === to.attacker && g.to.attacker === hand));
+  if (to) grips = [...grips, { hand, to: to.attacker ? { attacker: to.attacker } : { defender: to.defender, fraction: to.fraction ?? 0.5 } }];
+  const next = { ...draft, grips };
+  if (!grips.length) delete next.grips;
+  return next;
+}
+
+/**
+ * The status line under the heat map: solving, settled, or stopped short saying which coordinate of
+ * which tangle is not within tolerance ("density 0.52 vs −0.68"); in pose mode how many pairs are tangled.
+ */
+export function statusText(frame, info) {
+  if (frame.mode === 'pose') {
+    const tangled = frame.pairs.coords.flat().filter(([w]) => Math.abs(w) >= (info.tangled_writhe ?? 0.05)).length;
+    const posed = frame.posed ? 'posed' : 'drag a limb of either wrestler';
+    return `${posed} · ${tangled} chain pair${tangled === 1 ? '' : 's'} tangled${frame.posture_problem ? ` · cannot be saved: ${frame.posture_problem}` : ''}`;
+  }
+  if (frame.settled) return `settled · progress ${Math.round(100 * frame.progress)} %`;
+  if (frame.stopped) return `stopped short of the targets: ${frame.misses.join('; ')}`;
+  return `solving… ${Math.round(100 * frame.progress)} % · ${frame.solve_ms.toFixed(1)} ms/frame`;
 }
 
 /** Why `name` cannot be saved (null: it can), as the server would say; `builtin` names are refused. */

@@ -1,5 +1,7 @@
-// The posture editor page ("/?editor=1"), the paper's Fig. 4: pick the attacker and defender chains to
-// tangle, move the writhe / center / density sliders, and watch the server's attacker QP solve it live
+// The posture editor page ("/?editor=1"), the paper's Fig. 4: pose both wrestlers by dragging their
+// limbs (the server's drag IK moves them; the page only sends drags), pick which chain pairs make the
+// hold from the live table of every pair's topology coordinates, optionally grips; or pick the chains
+// and move the writhe / center / density sliders and watch the server's attacker QP solve it live
 // (WS /ws/editor streams both poses, every tangle's coordinates and the selected tangle's writhe matrix).
 // Save stores the draft as a user move (POST /api/editor/moves), then rebuilds the FSM with its
 // progress shown; once it succeeds the move is offered in new matches. Nothing here simulates.
@@ -7,10 +9,13 @@
 import { deleteMove, getEditorInfo, getSkeleton, rebuildJob, saveMove, startRebuild, userMoves } from './api.js';
 import { CloseCode } from './close-codes.js';
 import { button, listItem } from './dom.js';
+import { DragController } from './drag.js';
 import {
-  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, formatValue, nameFromDisplay, nameProblem, rebuildText,
-  removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, sliderValue,
+  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, formatValue, gripOf, nameFromDisplay, nameProblem,
+  pairTable, placeMessage, placementOf, rebuildText, removeTangle, saveErrorText, saveRequest, setGrip, setPlacement,
+  setTangleChains, setTangleValue, sliderSpecs, sliderValue, statusText, targetsFromPairs, togglePair,
 } from './editor-model.js';
+import { pointAlong } from './geometry.js';
 import { drawHeatmap } from './heatmap.js';
 import { websocketUrl } from './links.js';
 import { float32s } from './protocol.js';
@@ -24,6 +29,9 @@ const SEND_INTERVAL_MS = 50;
 const POLL_MS = 500;
 const RELATION_LABELS = { behind: 'behind the defender', front: 'in front, facing it', left: 'at its left side', right: 'at its right side' };
 const chainLabel = (name) => name.replace('_', ' ');
+/** Pose drags go out at most this often each: the editor's inbound budget is 40 messages/s. */
+const POSE_SEND_HZ = 20;
+const HANDS = ['left_hand', 'right_hand'];
 
 export class EditorView {
   /** @param {{exit: () => void, play: (move: string) => void}} actions  back to the lobby; play against a
@@ -47,6 +55,9 @@ export class EditorView {
     this.wrestlers = null;
     this.framed = false;
     this.saving = false;
+    this.mode = 'tune'; // or 'pose': the user drags both wrestlers
+    this.poseDrags = new Map(); // drag id → {wrestler, segment, fraction}
+    this.placeTimer = null;
     $('ed-back').onclick = () => this.exit();
     this.start();
   }
@@ -73,6 +84,48 @@ export class EditorView {
     this.wrestlers = [new WrestlerMesh(radii, skeleton.colors.attacker), new WrestlerMesh(radii, skeleton.colors.defender)];
     this.wrestlers.forEach((w) => this.stage.add(w));
     this.stage.start(() => this.paint(), { onDemand: true });
+    this.segmentNames = skeleton.segments.map((s) => s.name);
+    const { limits } = this.info;
+    this.drag = new DragController(this.stage, {
+      target: () => (this.mode === 'pose' ? this.wrestlers : null),
+      bounds: { halfExtent: limits.arena_half_extent_m, floor: limits.arena_floor_m, ceiling: limits.arena_ceiling_m },
+      maxDrags: 1, // one pointer at a time keeps the drags inside the editor's message budget
+      sendHz: POSE_SEND_HZ,
+      onStart: (drag, segment, fraction, target, mesh) => {
+        const wrestler = this.info.wrestlers[this.wrestlers.indexOf(mesh)];
+        this.poseDrags.set(drag, { wrestler, segment, fraction });
+        this.sendNow({ type: 'pose_drag', wrestler, drag, segment, fraction, target });
+      },
+      onMove: (drag, target) => {
+        const held = this.poseDrags.get(drag);
+        if (held) this.sendNow({ type: 'pose_drag', ...held, drag, target });
+      },
+      onEnd: (drag) => {
+        const held = this.poseDrags.get(drag);
+        this.poseDrags.delete(drag);
+        if (held) this.sendNow({ type: 'pose_release', wrestler: held.wrestler, drag });
+      },
+      onHover: () => {},
+    });
+    $('ed-mode-pose').onclick = () => this.setMode('pose');
+    $('ed-mode-tune').onclick = () => this.setMode('tune');
+    const extent = this.info.place_extent;
+    for (const [key, lo, hi] of [['x', -extent, extent], ['y', -extent, extent], ['yaw', -Math.PI, Math.PI]]) {
+      const input = $(`ed-place-${key}`);
+      Object.assign(input, { min: lo, max: hi });
+      input.oninput = () => this.schedulePlace();
+    }
+    for (const hand of HANDS) {
+      const select = $(`ed-grip-${hand}`);
+      const other = HANDS.find((h) => h !== hand);
+      select.replaceChildren(option('', '—'), option(`attacker:${other}`, `the other hand (${chainLabel(other)})`),
+        ...this.segmentNames.map((name) => option(`defender:${name}`, `defender's ${name.replace('_', ' ')}`)));
+      select.onchange = () => {
+        const [role, part] = select.value.split(':');
+        const to = !select.value ? null : role === 'attacker' ? { attacker: part } : { defender: part, fraction: 0.5 };
+        this.update(setGrip(this.draft, hand, to));
+      };
+    }
 
     const relation = $('ed-relation');
     relation.replaceChildren(...this.info.relations.map((r) => option(r, RELATION_LABELS[r] ?? r)));
@@ -115,6 +168,15 @@ export class EditorView {
     $('ed-distance-value').textContent = `${start.distance.toFixed(2)} m`;
     $('ed-add').disabled = tangles.length >= this.info.ranges.tangles[1];
     $('ed-tangles').replaceChildren(...tangles.map((t, k) => this.tangleRow(t, k)));
+    for (const hand of HANDS) {
+      const to = gripOf(this.draft, hand);
+      $(`ed-grip-${hand}`).value = !to ? '' : to.attacker ? `attacker:${to.attacker}` : `defender:${to.defender}`;
+    }
+    $('ed-mode-pose').setAttribute('aria-pressed', String(this.mode === 'pose'));
+    $('ed-mode-tune').setAttribute('aria-pressed', String(this.mode === 'tune'));
+    $('ed-pose').hidden = this.mode !== 'pose';
+    $('ed-coordinates').hidden = this.mode !== 'tune';
+    this.renderPairs();
     if (structural) this.buildSliders();
     else this.refreshSliders();
   }
@@ -207,6 +269,89 @@ export class EditorView {
     });
   }
 
+  // ------------------------------------------------------------------ posing
+  /** Pose by hand, or fine-tune with the sliders: entering the sliders after posing starts each
+   *  tangle's targets where the posed bodies are, so nothing jumps. */
+  setMode(mode) {
+    if (mode === this.mode) return;
+    this.drag?.cancelAll();
+    this.mode = mode;
+    const posedPairs = mode === 'tune' && this.frame?.posed ? this.frame.pairs : null;
+    this.update(posedPairs ? targetsFromPairs(this.info, this.draft, posedPairs) : this.draft, true);
+  }
+
+  schedulePlace() {
+    if (this.placeTimer) return;
+    this.placeTimer = setTimeout(() => {
+      this.placeTimer = null;
+      this.sendNow(placeMessage(this.info, { x: $('ed-place-x').value, y: $('ed-place-y').value, yaw: $('ed-place-yaw').value }));
+    }, SEND_INTERVAL_MS);
+  }
+
+  /** The attacker's placement sliders follow the bodies, except the one being moved. */
+  refreshPlacement() {
+    if (!this.frame) return;
+    const placed = placementOf(this.frame.qValues, this.frame.qValues.length / 2);
+    for (const key of ['x', 'y', 'yaw']) {
+      const input = $(`ed-place-${key}`);
+      if (document.activeElement !== input && !this.placeTimer) input.value = placed[key];
+      $(`ed-place-${key}-value`).textContent = key === 'yaw' ? `${Math.round((placed.yaw * 180) / Math.PI)}°` : `${placed[key].toFixed(2)} m`;
+    }
+  }
+
+  /** The table of every chain pair's writhe (title: all four coordinates); a click picks it as a tangle. */
+  renderPairs() {
+    const pairs = this.frame?.pairs;
+    const table = $('ed-pairs');
+    if (!pairs) return;
+    if (!table.rows.length) {
+      const head = table.insertRow();
+      head.append(document.createElement('th'), ...pairs.chains.map((c) => th(chainLabel(c))));
+      for (const attacker of pairs.chains) {
+        const row = table.insertRow();
+        row.append(th(chainLabel(attacker)));
+        for (const defender of pairs.chains) {
+          const cell = row.insertCell();
+          Object.assign(cell.dataset, { attacker, defender });
+          cell.onclick = () => {
+            const next = togglePair(this.info, this.draft, attacker, defender, this.frame.pairs);
+            if (next === this.draft) {
+              this.message('A move has 1 to 6 tangles: add another before removing this one, or remove one first.', 'error');
+              return;
+            }
+            this.selected = Math.min(this.selected, next.tangles.length - 1);
+            this.update(next, true);
+          };
+        }
+      }
+    }
+    pairTable(this.info, this.draft, pairs).forEach(({ cells }, i) => {
+      cells.forEach((c, j) => {
+        const cell = table.rows[i + 1].cells[j + 1];
+        cell.textContent = formatValue(c.w);
+        cell.className = `${c.tangled ? 'tangled' : ''} ${c.picked ? 'picked' : ''}`.trim();
+        cell.title = `${chainLabel(pairs.chains[i])} × ${chainLabel(c.defender)}: writhe ${formatValue(c.w)}, center `
+          + `${formatValue(c.c1)} / ${formatValue(c.c2)}, density ${formatValue(c.d)}${c.picked ? ' (a tangle of the move)' : ''}`;
+      });
+    });
+  }
+
+  /** The draft's shape checks, passing or failing on the bodies now (frames carry their verdicts). */
+  renderShape() {
+    const results = this.frame?.shape ?? [];
+    $('ed-shape-section').hidden = !results.length;
+    $('ed-shape').replaceChildren(...results.map((r) => {
+      return listItem(`${r.says}: ${r.measured} ${r.unit === 'deg' ? '°' : 'cm'} (needs ${r.needed})`, r.passed ? 'pass' : 'fail');
+    }));
+  }
+
+  /** Client-space position of a point on a wrestler's segment (0 attacker, 1 defender), as drawn now. */
+  screenPoint(wrestler, segment, fraction = 0.5) {
+    const [start, end] = this.wrestlers[wrestler].segment(segment);
+    const [x, y, z] = pointAlong(start, end, fraction);
+    return this.stage.toClient({ x, y, z });
+  }
+
   // ------------------------------------------------------------------ the live solve
   connect() {
     if (this.stopped) return;
@@ -243,7 +388,8 @@ export class EditorView {
     this.wrestlers[0].setPose(segments.subarray(0, half));
     this.wrestlers[1].setPose(segments.subarray(half));
     const { rows, cols } = message.matrix;
-    this.frame = { ...message, matrix: { rows, cols, values: float32s(message.matrix.values), target: float32s(message.matrix.target) } };
+    this.frame = { ...message, qValues: float32s(message.q),
+      matrix: { rows, cols, values: float32s(message.matrix.values), target: float32s(message.matrix.target) } };
     this.frames += 1;
     if (!this.framed) {
       this.framed = true;
@@ -254,14 +400,19 @@ export class EditorView {
     this.refreshMeasured();
     const current = $('ed-tangles').querySelectorAll('.pick');
     message.tangles.forEach((t, k) => {
-      if (current[k]) current[k].textContent = `writhe ${formatValue(t.current[0])} of ${formatValue(t.target[0])}`;
+      if (!current[k]) return;
+      current[k].textContent = message.mode === 'pose' ? `writhe now ${formatValue(t.current[0])}`
+        : `writhe ${formatValue(t.current[0])} of ${formatValue(t.target[0])}`;
     });
-    this.status(message.settled ? `settled · progress ${Math.round(100 * message.progress)} %`
-      : `solving… ${Math.round(100 * message.progress)} % · ${message.solve_ms.toFixed(1)} ms/frame`, message.settled);
+    this.renderPairs();
+    this.renderShape();
+    this.refreshPlacement();
+    this.status(statusText(message, this.info), message.settled);
   }
 
   /** Once per display frame: redraw the heat map after a new frame; true when the 3D scene needs drawing. */
   paint() {
+    this.drag?.flush(performance.now());
     const fresh = this.heatmapDirty && this.frame;
     if (fresh) {
       this.heatmapDirty = false;
@@ -282,7 +433,7 @@ export class EditorView {
 
   sendDraft() {
     if (this.seq === this.sentSeq) return;
-    if (this.sendNow(draftMessage(this.seq, this.draft, this.selected))) {
+    if (this.sendNow(draftMessage(this.seq, this.draft, this.selected, this.mode))) {
       this.sentSeq = this.seq;
       this.lastSent = performance.now();
     }
@@ -311,8 +462,10 @@ export class EditorView {
     this.saving = true;
     $('ed-save').disabled = true;
     try {
+      // Once posed, the move is the posture: the bodies as they are now (after any fine-tuning).
+      const posture = this.frame?.posed ? this.frame.posture : null;
       const request = saveRequest(this.info, this.draft, { name, displayName, description: $('ed-description').value,
-        replace: $('ed-replace').checked });
+        replace: $('ed-replace').checked }, posture);
       const saved = await saveMove(request);
       this.savedName = saved.move.display_name;
       this.savedMove = saved.move.name;
@@ -375,7 +528,16 @@ export class EditorView {
 
   edit(move) {
     this.selected = 0;
+    this.drag?.cancelAll();
+    if (move.designed_posture) this.mode = 'pose';
     this.update(draftFromMove(move), true);
+    if (move.designed_posture) {
+      // The posed bodies come back too: the draft first (the server needs one), then the posture.
+      clearTimeout(this.sendTimer);
+      this.sendTimer = null;
+      this.sendDraft();
+      this.sendNow({ type: 'load_posture', posture: move.designed_posture });
+    }
     $('ed-display').value = move.display_name;
     $('ed-name').value = move.name;
     $('ed-name').dataset.touched = '1';
@@ -442,6 +604,8 @@ export class EditorView {
   dispose() {
     this.stopped = true;
     clearTimeout(this.sendTimer);
+    clearTimeout(this.placeTimer);
+    this.drag?.dispose();
     this.socket?.stop();
     this.wrestlers?.forEach((w) => w.dispose());
     this.stage.dispose();
@@ -449,6 +613,12 @@ export class EditorView {
     $('ed-message').hidden = true;
     $('ed-rebuild').hidden = true;
   }
+}
+
+function th(text) {
+  const cell = document.createElement('th');
+  cell.textContent = text;
+  return cell;
 }
 
 function option(value, text) {

@@ -1,7 +1,8 @@
 import { describe, expect, it } from 'vitest';
 import {
-  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, heatColor, nameFromDisplay, nameProblem, rebuildText,
-  removeTangle, saveErrorText, saveRequest, setPlacement, setTangleChains, setTangleValue, sliderSpecs, writheLimit,
+  addTangle, defaultDraft, displayProblem, draftFromMove, draftMessage, gripOf, heatColor, nameFromDisplay, nameProblem,
+  pairCoords, pairTable, placeMessage, placementOf, rebuildText, removeTangle, saveErrorText, saveRequest, setGrip, setPlacement,
+  setTangleChains, setTangleValue, sliderSpecs, statusText, targetsFromPairs, togglePair, writheLimit,
 } from '../src/editor-model.js';
 import { parseLink } from '../src/links.js';
 
@@ -12,6 +13,8 @@ const INFO = {
   chains: CHAINS,
   relations: RELATIONS,
   ranges: { distance: [0.2, 0.9], writhe: [-3, 3], center: [-0.5, 0.5], density: [-Math.PI / 4, Math.PI / 4], sigma: 0.2, tangles: [1, 6] },
+  tangled_writhe: 0.05,
+  place_extent: 1.5,
   format: {
     format: 1, name_pattern: '^[a-z][a-z0-9_]{0,47}$', max_name_chars: 48, max_display_chars: 40, max_description_chars: 400,
     relations: RELATIONS, chains: CHAINS,
@@ -66,7 +69,7 @@ describe('the draft', () => {
 describe('messages and saving', () => {
   it('sends the draft as the protocol says and saves it as a move file', () => {
     const draft = defaultDraft(INFO);
-    expect(draftMessage(3, draft, 0)).toEqual({ type: 'draft', seq: 3, selected: 0, move: draft });
+    expect(draftMessage(3, draft, 0)).toEqual({ type: 'draft', mode: 'tune', seq: 3, selected: 0, move: draft });
     const body = saveRequest(INFO, draft, { name: 'one_arm_choke', displayName: ' One-arm choke ', replace: false });
     expect(body).toEqual({ move: { format: 1, name: 'one_arm_choke', display_name: 'One-arm choke', start: draft.start, tangles: draft.tangles }, replace: false });
   });
@@ -133,5 +136,95 @@ describe('draftFromMove', () => {
     expect(move.tangles[0].center[0]).toBe(0.1);
     expect(move.start.distance).toBe(0.4);
     expect(Object.keys(draft)).toEqual(['start', 'tangles']);
+  });
+});
+
+/** A frame's `pairs` table: every chain pair untangled but right arm × neck head and left arm × torso. */
+function pairsWith(entries) {
+  const chains = Object.keys(CHAINS);
+  const coords = chains.map(() => chains.map(() => [0.01, 0, 0, 0]));
+  for (const [a, d, value] of entries) coords[chains.indexOf(a)][chains.indexOf(d)] = value;
+  return { chains, coords };
+}
+const PAIRS = pairsWith([['right_arm', 'neck_head', [0.4567, 0.031, 0.048, -0.6354]], ['left_arm', 'torso', [-0.2, 0.9, 0, 0]]]);
+
+describe('posing both wrestlers', () => {
+  it('tables every chain pair, marking the tangled ones and the picked ones', () => {
+    const rows = pairTable(INFO, defaultDraft(INFO), PAIRS);
+    expect(rows.map((r) => r.attacker)).toEqual(Object.keys(CHAINS));
+    const arm = rows.find((r) => r.attacker === 'right_arm').cells;
+    expect(arm.find((c) => c.defender === 'neck_head')).toMatchObject({ w: 0.4567, tangled: true, picked: true });
+    expect(arm.find((c) => c.defender === 'torso')).toMatchObject({ tangled: false, picked: false });
+    expect(rows.flatMap((r) => r.cells).filter((c) => c.tangled)).toHaveLength(2);
+    expect(pairCoords(PAIRS, 'left_arm', 'torso')).toEqual([-0.2, 0.9, 0, 0]);
+    expect(pairCoords(PAIRS, 'tail', 'torso')).toBeNull();
+  });
+
+  it('picks a pair at its measured coordinates (clamped to the ranges) and unpicks it, keeping at least one', () => {
+    const draft = defaultDraft(INFO);
+    const two = togglePair(INFO, draft, 'left_arm', 'torso', PAIRS);
+    expect(two.tangles[1]).toEqual({ attacker: 'left_arm', defender: 'torso', writhe: -0.2, center: [0.5, 0], density: 0 });
+    expect(togglePair(INFO, two, 'left_arm', 'torso', PAIRS)).toEqual(draft);
+    expect(togglePair(INFO, draft, 'right_arm', 'neck_head', PAIRS)).toBe(draft); // the last tangle stays
+    let full = draft;
+    for (const d of ['left_arm', 'right_arm', 'torso', 'left_leg', 'right_leg']) full = togglePair(INFO, full, 'right_arm', d, PAIRS);
+    expect(full.tangles).toHaveLength(6);
+    expect(togglePair(INFO, full, 'left_arm', 'left_leg', PAIRS)).toBe(full);
+  });
+
+  it('starts the sliders where the posed bodies are', () => {
+    const tuned = targetsFromPairs(INFO, defaultDraft(INFO), PAIRS);
+    expect(tuned.tangles).toEqual([{ attacker: 'right_arm', defender: 'neck_head', writhe: 0.46, center: [0.03, 0.05], density: -0.64 }]);
+  });
+
+  it("places the attacker in the defender's root frame from a frame's q", () => {
+    const dof = 42;
+    const q = new Float32Array(2 * dof);
+    // Defender at (1, 2) facing +y; attacker 0.5 m behind it (at (1, 1.5)), facing the same way.
+    q.set([1, 2, 0.93, Math.PI / 2], dof);
+    q.set([1, 1.5, 0.93, Math.PI / 2], 0);
+    const placed = placementOf(q, dof);
+    expect(placed.x).toBeCloseTo(-0.5, 5);
+    expect(placed.y).toBeCloseTo(0, 5);
+    expect(placed.yaw).toBeCloseTo(0, 5);
+    expect(placeMessage(INFO, { x: '-2', y: 0.1, yaw: 4 })).toEqual({ type: 'place', x: -1.5, y: 0.1, yaw: Math.PI });
+  });
+
+  it('sets grips: a defender landmark or the other hand, the hands locked written once', () => {
+    const draft = defaultDraft(INFO);
+    const held = setGrip(draft, 'right_hand', { defender: 'neck' });
+    expect(held.grips).toEqual([{ hand: 'right_hand', to: { defender: 'neck', fraction: 0.5 } }]);
+    const locked = setGrip(setGrip(held, 'left_hand', { attacker: 'right_hand' }), 'right_hand', { attacker: 'left_hand' });
+    expect(locked.grips).toEqual([{ hand: 'right_hand', to: { attacker: 'left_hand' } }]);
+    expect(gripOf(locked, 'right_hand')).toEqual({ attacker: 'left_hand' });
+    expect(gripOf(locked, 'left_hand')).toBeNull();
+    expect('grips' in setGrip(locked, 'right_hand', null)).toBe(false);
+    expect(draft.grips).toBeUndefined();
+  });
+
+  it('saves a posed move with its posture, its tangles naming only chains, and its grips', () => {
+    const posture = { attacker: { root: { x: -0.34 }, joints: { elbow_r_flex: 1.47 } }, defender: { root: {}, joints: {} } };
+    const draft = setGrip(defaultDraft(INFO), 'right_hand', { defender: 'neck' });
+    const { move } = saveRequest(INFO, draft, { name: 'posed', displayName: 'Posed' }, posture);
+    expect(move.tangles).toEqual([{ attacker: 'right_arm', defender: 'neck_head' }]);
+    expect(move.designed_posture).toBe(posture);
+    expect(move.grips).toEqual(draft.grips);
+    expect(saveRequest(INFO, draft, { name: 'typed', displayName: 'Typed' }).move.tangles[0].writhe).toBe(0);
+    // Edited again: the posed move's chains come back with neutral targets, its grips and shape with it.
+    const again = draftFromMove({ ...move, shape: [{ check: 'near', says: 'x' }] });
+    expect(again.tangles).toEqual([{ attacker: 'right_arm', defender: 'neck_head', writhe: 0, center: [0, 0], density: 0 }]);
+    expect(again.grips).toEqual(draft.grips);
+    expect(again.shape).toEqual([{ check: 'near', says: 'x' }]);
+    expect(draftMessage(3, again, 0, 'pose')).toMatchObject({ type: 'draft', seq: 3, mode: 'pose' });
+  });
+
+  it('says settled only within tolerance, and which coordinate is not', () => {
+    const frame = { mode: 'tune', progress: 0.97, solve_ms: 7, pairs: PAIRS, misses: [] };
+    expect(statusText({ ...frame, settled: true, stopped: true }, INFO)).toBe('settled · progress 97 %');
+    expect(statusText({ ...frame, settled: false, stopped: true, misses: ['right arm × neck head: density 0.52 vs −0.68'] }, INFO))
+      .toBe('stopped short of the targets: right arm × neck head: density 0.52 vs −0.68');
+    expect(statusText({ ...frame, settled: false, stopped: false }, INFO)).toMatch(/^solving… 97 %/);
+    expect(statusText({ ...frame, mode: 'pose', posed: true }, INFO)).toBe('posed · 2 chain pairs tangled');
+    expect(statusText({ ...frame, mode: 'pose', posed: true, posture_problem: 'overlap' }, INFO)).toMatch(/cannot be saved: overlap$/);
   });
 });
