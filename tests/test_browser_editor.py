@@ -3,6 +3,9 @@ sliders (the paper's Fig. 4), saved, the FSM rebuilt with its progress shown, an
 offers the new move and completes it (a lock) — without restarting the server, while a match created
 before the rebuild keeps its catalogue. A server restarted on the same user library offers it too.
 
+Issue 14's: a hold posed by dragging both wrestlers with the real mouse, its tangle picked from the
+table of every chain pair, saved with its designed posture, and offered in a bot match.
+
 Screenshots land in test-artifacts/browser/.
 """
 
@@ -50,7 +53,7 @@ def slide(tab, key: str, presses: int) -> None:
         tab.page.keyboard.press("ArrowRight" if presses > 0 else "ArrowLeft")
 
 
-async def bot_match(server: LiveServer, match_id: str) -> tuple:
+async def bot_match(server: LiveServer, match_id: str, name: str = NAME) -> tuple:
     offered: list[tuple[str, ...]] = []
 
     def seen(message: dict) -> None:
@@ -58,7 +61,7 @@ async def bot_match(server: LiveServer, match_id: str) -> tuple:
             offered.append(tuple(message["moves"]))
 
     idle = asyncio.create_task(run_bot(server.ws_url, match_id, seat=1, kind="idle", deadline=time.monotonic() + 120))
-    attacker = await run_bot(server.ws_url, match_id, seat=0, kind="attacker", prefer=NAME, on_message=seen,
+    attacker = await run_bot(server.ws_url, match_id, seat=0, kind="attacker", prefer=name, on_message=seen,
                              deadline=time.monotonic() + 120)
     await idle
     return attacker, offered
@@ -183,6 +186,103 @@ def test_a_saved_move_is_listed_edited_and_deleted_from_the_editor(open_page, tm
         assert "None yet" in tab.text("#ed-library")
         assert "side_crank" not in [m["name"] for m in server.get("/api/moves")["moves"]]
         assert not tab.errors, tab.errors
+
+
+def drag_limb(tab, wrestler: int, segment: int, targets: list[tuple[float, float, float]],
+              fraction: float = 0.8) -> None:
+    """Drag a point of a wrestler's segment (0 attacker, 1 defender) with the real mouse through world
+    ``targets``: press on it where it is drawn, move the pointer over where each target is drawn, let
+    go. The drag follows the pointer in the plane through the grabbed point facing the camera (as in a
+    match): the caller views from where that plane holds the targets (a user orbits the camera so)."""
+    mouse = tab.page.mouse
+    name = ("attacker", "defender")[wrestler]
+    for _ in range(10):
+        spot = editor(tab, f"e.screenPoint({wrestler}, {segment}, {fraction})")
+        mouse.move(spot["x"], spot["y"])
+        mouse.down()
+        if editor(tab, "[...e.poseDrags.values()].map((d) => [d.wrestler, d.segment])") == [[name, segment]]:
+            break
+        mouse.up()  # the other wrestler was nearer under the pointer: try again a little along the segment
+        fraction = max(0.1, fraction - 0.15)
+        tab.page.wait_for_timeout(200)
+    else:
+        pytest.fail(f"could not grab the {name}'s segment {segment}")
+    for x, y, z in targets:
+        to = editor(tab, f"e.stage.toClient({{x: {x}, y: {y}, z: {z}}})")
+        mouse.move(to["x"], to["y"], steps=12)
+        tab.page.wait_for_timeout(600)
+    mouse.up()
+
+
+def pair_writhe(tab, attacker: str, defender: str) -> float:
+    return editor(tab, f"(() => {{ const p = e.frame.pairs; return p.coords[p.chains.indexOf({attacker!r})]"
+                       f"[p.chains.indexOf({defender!r})][0]; }})()")
+
+
+def test_a_hold_posed_by_dragging_both_wrestlers_is_saved_and_offered_in_a_bot_match(open_page, tmp_path):  # noqa: F811
+    name, title = "posed_choke", "Posed choke"
+    with LiveServer({"user_dir": tmp_path, **SETTINGS}) as server:
+        tab = open_page()
+        tab.page.goto(server.base_url + "/?editor=1")
+        wait_until(lambda: editor(tab, "e && e.frames > 0"), 30, what="the first solved frame")
+        tab.page.click("#ed-mode-pose")
+        wait_until(lambda: editor(tab, "e.frame.mode === 'pose'"), 10, what="pose mode")
+        assert tab.page.locator("#ed-pose").is_visible() and not tab.page.locator("#ed-coordinates").is_visible()
+        assert tab.page.locator("#ed-pairs td").count() == 36, "every chain pair has its cell"
+
+        # The attacker's right forearm round the front of the defender's neck (the defender stands at the
+        # origin facing +x, the attacker behind it), then the defender's right hand pulled up.
+        # A drag moves its point in the plane facing the camera, as in a match: from the defender's right
+        # side (camera on −y) the attacker's right hand goes up and forward, then from the defender's
+        # front (camera on +x) across it; then the defender's right hand is pulled up.
+        hand_r = 13
+        start = editor(tab, "e.wrestlers[0].segment(13)[1]")
+        editor(tab, "e.stage.lookFrom({x: -0.654, y: -0.767}, {x: 0, y: 0})")
+        drag_limb(tab, 0, hand_r, [(-0.2, -0.25, 1.1), (-0.05, -0.25, 1.42), (0.08, -0.25, 1.42)])
+        editor(tab, "e.stage.lookFrom({x: 0.767, y: -0.654}, {x: 0, y: 0})")
+        drag_limb(tab, 0, hand_r, [(0.1, -0.15, 1.42), (0.1, 0.0, 1.42), (0.1, 0.12, 1.42)], fraction=0.5)
+        hand = editor(tab, "e.wrestlers[0].segment(13)[1]")
+        assert hand[0] > 0.0 > start[0] and hand[2] > start[2] + 0.5, f"the attacker's hand went round in front: {hand}"
+        defender_hand = editor(tab, "e.wrestlers[1].segment(13)[1]")
+        drag_limb(tab, 1, hand_r, [(defender_hand[0] + 0.1, defender_hand[1], defender_hand[2] + 0.35)])
+        wait_until(lambda: editor(tab, "e.wrestlers[1].segment(13)[1][2]") > defender_hand[2] + 0.15, 10,
+                   what="the defender's hand to rise")
+        wait_until(lambda: editor(tab, "e.frame.posed && e.frame.stopped"), 20, what="the posed bodies to rest")
+
+        # The table highlights the tangled pairs: pick the one the posed right arm tangles most as the
+        # move's tangle and unpick the draft's first (untangled) one.
+        chains = editor(tab, "e.frame.pairs.chains")
+        row = editor(tab, f"e.frame.pairs.coords[{chains.index('right_arm')}].map((c) => c[0])")
+        defender = max((c for c in chains if c != "neck_head"), key=lambda c: abs(row[chains.index(c)]))
+        print(f"posed: right arm × {defender} w = {row[chains.index(defender)]:.2f}; tangled: {tab.text('#ed-status')}")
+        assert abs(row[chains.index(defender)]) >= 0.1, row
+        cell = tab.page.locator(f"#ed-pairs td[data-attacker=right_arm][data-defender={defender}]")
+        assert "tangled" in cell.get_attribute("class") and "picked" not in cell.get_attribute("class")
+        cell.click()
+        assert "picked" in cell.get_attribute("class")
+        tab.page.locator("#ed-pairs td[data-attacker=right_arm][data-defender=neck_head]").click()
+        assert editor(tab, "e.draft.tangles.map((t) => [t.attacker, t.defender])") == [["right_arm", defender]]
+        screenshot(tab, "editor-posed-hold")
+
+        tab.page.fill("#ed-display", title)
+        assert tab.page.input_value("#ed-name") == name
+        tab.page.click("#ed-save")
+        # (A full rebuild takes minutes on a loaded 2-core machine: the holds re-authored from designed
+        # postures solve many more states.)
+        wait_until(lambda: "now offered in new matches" in tab.text("#ed-message"), 600,
+                   what=lambda: f"the rebuild to succeed: {tab.text('#ed-message')!r} {tab.text('#ed-log')[-400:]!r}")
+        saved = json.loads((tmp_path / "moves" / f"{name}.json").read_text())
+        assert saved["tangles"] == [{"attacker": "right_arm", "defender": defender}]
+        assert set(saved["designed_posture"]) == {"attacker", "defender"}
+        assert saved["designed_posture"]["defender"]["joints"], "the defender's posed joints are saved too"
+        assert not tab.errors, tab.errors
+
+        match_id = server.create_match()["id"]
+        report, offered = run_async(bot_match(server, match_id, name))
+        assert any(name in moves for moves in offered), "the FSM offered the posed move"
+        started_moves = [e["move"] for e in report.events if e["kind"] == "move_started"]
+        assert started_moves and set(started_moves) == {name}, started_moves
+        print(f"bot match with the posed hold: {report.kinds()}")
 
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.usefixtures("browser")]
