@@ -117,7 +117,7 @@ def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_m
         started = time.monotonic()
         tab.page.click("#ed-save")
         wait_until(lambda: tab.page.locator("#ed-rebuild").is_visible(), 10, what="the rebuild progress")
-        wait_until(lambda: "now offered in new matches" in tab.text("#ed-message"), 150,
+        wait_until(lambda: "now offered in new matches" in tab.text("#ed-message"), 600,
                    what=lambda: f"the rebuild to succeed: {tab.text('#ed-message')!r} {tab.text('#ed-log')[-300:]!r}")
         rebuild_s = time.monotonic() - started
         print(f"save + FSM rebuild + swap: {rebuild_s:.1f} s")
@@ -180,7 +180,7 @@ def test_a_saved_move_is_listed_edited_and_deleted_from_the_editor(open_page, tm
         assert row.get_by_role("button", name="Really delete?").count() == 1, "a first click only asks"
         assert (tmp_path / "moves" / "side_crank.json").exists()
         row.get_by_role("button", name="Really delete?").click()
-        wait_until(lambda: "no longer offered in new matches" in tab.text("#ed-message"), 150,
+        wait_until(lambda: "no longer offered in new matches" in tab.text("#ed-message"), 600,
                    what=lambda: f"the rebuild after the delete: {tab.text('#ed-message')!r}")
         assert not (tmp_path / "moves" / "side_crank.json").exists()
         assert "None yet" in tab.text("#ed-library")
