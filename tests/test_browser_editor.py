@@ -202,8 +202,8 @@ def drag_limb(tab, wrestler: int, segment: int, targets: list[tuple[float, float
         mouse.down()
         if editor(tab, "[...e.poseDrags.values()].map((d) => [d.wrestler, d.segment])") == [[name, segment]]:
             break
-        mouse.up()  # the other wrestler was nearer under the pointer: try again a little along the segment
-        fraction = max(0.1, fraction - 0.15)
+        mouse.up()  # the other wrestler was nearer under the pointer: try again elsewhere along the segment
+        fraction = 0.95 - (0.95 - fraction + 0.15) % 0.9
         tab.page.wait_for_timeout(200)
     else:
         pytest.fail(f"could not grab the {name}'s segment {segment}")
@@ -244,6 +244,7 @@ def test_a_hold_posed_by_dragging_both_wrestlers_is_saved_and_offered_in_a_bot_m
         hand = editor(tab, "e.wrestlers[0].segment(13)[1]")
         assert hand[0] > 0.0 > start[0] and hand[2] > start[2] + 0.5, f"the attacker's hand went round in front: {hand}"
         defender_hand = editor(tab, "e.wrestlers[1].segment(13)[1]")
+        editor(tab, "e.stage.lookFrom({x: -0.654, y: -0.767}, {x: 0, y: 0})")  # its right hand is nearest there
         drag_limb(tab, 1, hand_r, [(defender_hand[0] + 0.1, defender_hand[1], defender_hand[2] + 0.35)])
         wait_until(lambda: editor(tab, "e.wrestlers[1].segment(13)[1][2]") > defender_hand[2] + 0.15, 10,
                    what="the defender's hand to rise")
