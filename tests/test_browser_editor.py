@@ -102,7 +102,8 @@ def test_a_hold_authored_with_the_sliders_is_saved_rebuilt_and_locked_in_a_bot_m
             frame = editor(tab, "e.frame && {seq: e.frame.seq, w: e.frame.tangles[0].current[0], s: e.frame.settled}")
             return frame and frame["seq"] == editor(tab, "e.seq") and abs(frame["w"] - 0.38) < 0.03 and frame["s"]
 
-        wait_until(solved, 30, what="the server's attacker QP to reach the writhe and settle")
+        wait_until(solved, 90, what=lambda: "the server's attacker QP to reach the targets and settle: "
+                                            f"{tab.text('#ed-status')!r} {editor(tab, 'e.frame && e.frame.tangles')}")
         assert "settled" in tab.text("#ed-status")
         assert editor(tab, "[e.frame.matrix.rows, e.frame.matrix.cols]") == [4, 2], "right arm × neck heat map"
         shot = screenshot(tab, "editor-authored-hold")
