@@ -63,7 +63,7 @@ class GameServer:
                 rules={k: getattr(self.settings, k) for k in RULES})
             self.manager.observer_for = self.replay_writer.recorder
         self.editor = EditorServices(
-            self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton)),
+            self.logic.skeleton, Protocol(self.settings, specs=editor_messages(self.logic.skeleton, self.settings)),
             self.editor_executor,
             functools.partial(taking_turns, self.manager.tick_gate, self.settings.tick_gate_wait_s))
 
