@@ -7,12 +7,13 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from topowrestle.control.duel import Duel
-from topowrestle.control.moves import MoveError, parse_move
+from topowrestle.control.moves import MoveError, load_moves, parse_move
 from topowrestle.control.reach import reachable_range
 from topowrestle.control.simulate import run_scenario, start_configurations, tangle_label
 from topowrestle.control.tasks import WritheTask, tangle_block
@@ -71,12 +72,25 @@ def with_goals(move, goals):
 
 STEER_TICKS = 420
 #: Three moves, three chain-pair kinds: arm × torso (4 × 2), arm × neck+head (4 × 2), arm × arm (4 × 4).
+#: Steering is the controller's property, so these are moves made of tangles with typed goals only
+#: (``tests/data/topology_moves``: the library's moves before they were drawn from designed postures), no
+#: designed posture pulling the body toward a shape of its own and no grips — against the paper's rigid
+#: defender, so what is measured is the attacker's steering alone. (A yielding defender's own step
+#: respreads the thin 4 × 2 blocks: the rear bear hug's left arm × torso reached d = 0.16 against 0.49,
+#: with the block's elements within 0.01 of the rigid run's; docs/control.md, "A yielding defender".)
+TOPOLOGY_MOVES = Path(__file__).parent / "data" / "topology_moves"
+
+
+@pytest.fixture(scope="module")
+def topology_moves(skeleton):
+    return load_moves(skeleton, TOPOLOGY_MOVES)
+
 STEERED_MOVES = ("rear_bear_hug", "front_headlock", "side_headlock")
 
 
 @pytest.mark.parametrize("move_name", STEERED_MOVES)
-def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton, moves, move_name):
-    move = moves[move_name]
+def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton, topology_moves, move_name):
+    move = topology_moves[move_name]
     rng = np.random.default_rng(len(move_name))
     for _ in range(2):
         goals = []
@@ -85,7 +99,7 @@ def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton,
             c = (float(rng.uniform(lo[0], hi[0])), float(rng.uniform(lo[1], hi[1])))
             goals.append((c, float(rng.uniform(lo[2], hi[2]))))
         varied = with_goals(move, goals)
-        result = run_scenario(skeleton, varied, [], STEER_TICKS)
+        result = run_scenario(skeleton, varied, [], STEER_TICKS, yielding=False)
         sound(result)
         for tangle in varied.tangles:
             got = result.coordinates[tangle_label(tangle)]
@@ -95,17 +109,17 @@ def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton,
             assert abs(got["density"] - tangle.density) <= 0.15, f"{label}: {got}"
 
 
-def test_far_apart_goals_give_far_apart_reached_values(skeleton, moves):
+def test_far_apart_goals_give_far_apart_reached_values(skeleton, topology_moves):
     """The two ends of the documented range, both tangles at once: the reached values differ by most of
     the goals' difference (they were ≤ 0.02 apart when the targets started from the measured values)."""
     for move_name, k in (("rear_bear_hug", 0), ("front_headlock", 1)):
-        move = moves[move_name]
+        move = topology_moves[move_name]
         lo, hi = reachable_range(move.tangles[k])
         ends = []
         for end in (lo, hi):
             goals = [((end[0], end[1]), end[2]) if i == k else (t.center, t.density)
                      for i, t in enumerate(move.tangles)]
-            result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS)
+            result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS, yielding=False)
             sound(result)
             ends.append(result.coordinates[tangle_label(move.tangles[k])])
         low, high = ends
@@ -113,27 +127,27 @@ def test_far_apart_goals_give_far_apart_reached_values(skeleton, moves):
         assert high["center"][0] - low["center"][0] >= 0.5 * (hi[0] - lo[0]), (move_name, low, high)
 
 
-def test_a_goal_outside_the_reachable_range_costs_its_shape_never_the_writhe(skeleton, moves):
+def test_a_goal_outside_the_reachable_range_costs_its_shape_never_the_writhe(skeleton, topology_moves):
     """Best effort, writhe first: a center far outside the arm × neck range (the twist at the shoulder
     and the neck's root) is not reached, but the hold's writhe is."""
-    move = moves["side_headlock"]
+    move = topology_moves["side_headlock"]
     lo, _ = reachable_range(move.tangles[0])
     goals = [((-0.15, -0.15), -0.4), (move.tangles[1].center, move.tangles[1].density)]
     assert lo[0] > -0.15
-    result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS)
+    result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS, yielding=False)
     sound(result)
     for tangle in move.tangles:
         assert abs(result.coordinates[tangle_label(tangle)]["writhe"] - tangle.writhe) <= 0.1
 
 
-def test_commanded_center_and_density_step_from_the_previous_command_not_from_the_measured(skeleton, moves):
+def test_commanded_center_and_density_step_from_the_previous_command_not_from_the_measured(skeleton, topology_moves):
     """The cause of inert c and d: targets rebuilt each tick from the measured coordinates. Once the
     tangle's writhe is near its goal, the Duel keeps its own commanded c and d, moving by at most the
     rates per tick toward the goal; before that (the writhe winding up) they are the measured ones."""
-    move = moves["rear_bear_hug"]
+    move = topology_moves["rear_bear_hug"]
     tangle = move.tangles[0]
     key = (tangle.attacker_chain, tangle.defender_chain)
-    duel = Duel(skeleton, *start_configurations(skeleton, move))
+    duel = Duel(skeleton, *start_configurations(skeleton, move), yielding=False)
     duel.set_roles(0, move)
     for _ in range(300):
         duel.tick()
@@ -261,8 +275,8 @@ def test_designed_goals_and_typed_goals_do_not_mix_and_an_untangled_pair_is_an_e
 
 
 # ---------------------------------------------------------------- sim --move PATH
-def test_sim_runs_a_move_file_from_anywhere_and_names_it(tmp_path, moves):
-    variant = moves["rear_bear_hug"].to_dict()
+def test_sim_runs_a_move_file_from_anywhere_and_names_it(tmp_path, topology_moves):
+    variant = topology_moves["rear_bear_hug"].to_dict()
     variant["tangles"][0]["density"] = 0.35
     path = tmp_path / "variants" / "my_dense_hug.json"  # not named after the move: a variant, not a library
     path.parent.mkdir()

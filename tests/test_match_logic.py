@@ -220,9 +220,11 @@ def test_the_escape_point_follows_the_escape_progress_setting(logic, escape_prog
     # The attack clock alone judges: nothing in the Duel ends the attack at a threshold of its own.
     settings = Settings(**{**FAST.as_dict(), "escape_progress": escape_progress, "attack_stall_s": 60.0})
     m = started(MatchLogic(settings, logic.skeleton, logic.moves, logic.offers))
-    launch(m, "front_headlock")
+    launch(m, "rear_choke")
     attack = m.state.attack
-    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.0, level="hard")
+    # The paper's escape: kneel as the choke closes (once it is under way; a kneel before the attacker's
+    # arm has begun to wrap only lowers the neck it wraps, and the attack then stalls instead).
+    escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.3, level="hard")
     protocol = Protocol(settings, 20, tuple(logic.moves))
     judged = []  # the progress the clock judged, tick by tick
 

@@ -11,12 +11,14 @@ from __future__ import annotations
 
 import math
 import random
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 from typing import cast
 
 import msgpack
 
-from topowrestle.bots.brains import make_brain, wrap
+from topowrestle.bots.brains import Brain, make_brain, wrap
 from topowrestle.bots.client import Poses, poses
 from topowrestle.match.game import MatchLogic
 from topowrestle.match.headless import HeadlessMatch
@@ -70,6 +72,40 @@ class Trial:
         return sum(1 for w in self.rounds if w == 0)
 
 
+def _brain_intents(brain: Brain, protocol: Protocol, snap: dict, n_seg: int) -> list[tuple[int, Intent]]:
+    """A brain's answer to a snapshot, through the real protocol decoder (as a bot client's would be)."""
+    return [(brain.seat, cast(Intent, protocol.decode(msgpack.packb({"type": type_, **fields}))[1]))
+            for type_, fields in brain.on_snapshot(snap, poses(snap, n_seg, len(snap["q"]) // 8))]
+
+
+def _play(m: HeadlessMatch, protocol: Protocol, drivers: dict[int, Callable[[dict], list[tuple[int, Intent]]]],
+          brains: list[Brain], ticks: int, until: Callable[[list[dict]], bool]) -> list[dict]:
+    """Tick ``m`` up to ``ticks`` times: each seat's driver answers its latest snapshot, the brains hear
+    the events; stop once ``until(events so far)``. Returns the events (seat 0's copy of each)."""
+    seen = 0
+    events: list[dict] = []
+    for _ in range(ticks):
+        intents: list[tuple[int, Intent]] = []
+        latest: dict[int, dict] = {}
+        for sent in m.sent[seen:]:
+            if sent.kind == "snapshot" and sent.to in (0, 1):
+                latest[sent.to] = sent.payload
+            elif sent.payload.get("type") == "event":
+                if sent.to in ("all", 0):
+                    events.append(sent.payload)
+                for brain in brains:
+                    if sent.to in ("all", brain.seat):
+                        brain.on_event(sent.payload)
+        seen = len(m.sent)
+        for seat, snap in sorted(latest.items()):
+            if seat in drivers:
+                intents += drivers[seat](snap)
+        m.tick(*intents)
+        if until(events):
+            break
+    return events
+
+
 def trial(logic: MatchLogic, level: str, seed: int, passive: bool = False) -> Trial:
     """Play one match (``logic.settings``' rules): the new player in seat 0, a sparring bot at ``level``
     (its reaction times drawn with ``seed``) in seat 1."""
@@ -81,24 +117,35 @@ def trial(logic: MatchLogic, level: str, seed: int, passive: bool = False) -> Tr
     protocol = Protocol(settings, logic.skeleton.n_segments, tuple(logic.moves))
     n_seg = logic.skeleton.n_segments
     m.tick((0, Ready()), (1, Ready()))
-    seen = 0
-    for _ in range(int(settings.tick_hz * (settings.round_s + 2 * settings.intermission_s + 10) * settings.max_rounds)):
-        intents: list[tuple[int, Intent]] = []
-        latest: dict[int, dict] = {}
-        for sent in m.sent[seen:]:
-            if sent.kind == "snapshot" and sent.to in (0, 1):
-                latest[sent.to] = sent.payload
-            elif sent.payload.get("type") == "event" and sent.to in (None, 1):
-                brain.on_event(sent.payload)
-        seen = len(m.sent)
-        if 0 in latest:
-            snap = latest[0]
-            intents += newcomer.intents(snap, poses(snap, n_seg, len(snap["q"]) // 8))
-        if 1 in latest:
-            snap = latest[1]
-            for type_, fields in brain.on_snapshot(snap, poses(snap, n_seg, len(snap["q"]) // 8)):
-                intents.append((1, cast(Intent, protocol.decode(msgpack.packb({"type": type_, **fields}))[1])))
-        m.tick(*intents)
-        if m.state.result is not None:
-            break
+    drivers = {0: lambda snap: newcomer.intents(snap, poses(snap, n_seg, len(snap["q"]) // 8)),
+               1: lambda snap: _brain_intents(brain, protocol, snap, n_seg)}
+    ticks = int(settings.tick_hz * (settings.round_s + 2 * settings.intermission_s + 10) * settings.max_rounds)
+    _play(m, protocol, drivers, [brain], ticks, lambda _: m.state.result is not None)
     return Trial([e["winner"] for e in m.events("round_over")], newcomer.reactions)
+
+
+def escape_trial(logic: MatchLogic, move: str, level: str, seed: int, seconds: float = 40.0) -> str:
+    """One attack of ``move`` against an escaping bot: an attacker bot (seat 0) walks to the move's start
+    placement and picks it; the escaper (seat 1) at ``level`` kneels out of it with that level's human
+    timing (its reaction times drawn with ``seed``). The first attack's outcome: ``"escaped (REASON)"``
+    (``untangled``: the kneel undid it; ``stalled``: the attack stopped rising), ``"locked"``, or
+    ``"no attack"`` (the move was never picked within ``seconds``, or the attack was
+    still on at the end)."""
+    m = HeadlessMatch(logic)
+    attacker = make_brain("attacker", 0, m.join(name="attacker").welcome, prefer=move, seed=seed)
+    escaper = make_brain("escaper", 1, m.join(name="escaper").welcome, level=level, seed=seed)
+    protocol = Protocol(logic.settings, logic.skeleton.n_segments, tuple(logic.moves))
+    n_seg = logic.skeleton.n_segments
+    m.tick((0, Ready()), (1, Ready()))
+    drivers: dict[int, Callable[[dict], list[tuple[int, Intent]]]] = {
+        b.seat: partial(_brain_intents, b, protocol, n_seg=n_seg) for b in (attacker, escaper)}
+
+    def ended(events: list[dict]) -> list[dict]:
+        return [e for e in events if e["kind"] in ("escape", "lock") and e.get("move") == move]
+
+    events = _play(m, protocol, drivers, [attacker, escaper], int(seconds * logic.settings.tick_hz),
+                   lambda seen: bool(ended(seen)))
+    done = ended(events)
+    if not done:
+        return "no attack"
+    return "locked" if done[0]["kind"] == "lock" else f"escaped ({done[0].get('reason')})"

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 
@@ -54,8 +54,12 @@ from topowrestle.control.move_format import (
     SIDE_DIRECTIONS,
 )
 
-if TYPE_CHECKING:
-    from topowrestle.control.moves import Move
+
+class Shaped(Protocol):
+    """Anything with shape checks (a ``Move``; named structurally, as moves.py imports this module)."""
+
+    @property
+    def shape(self) -> tuple[ShapeCheck, ...]: ...
 
 ROLES = ("attacker", "defender")
 #: Keys each kind takes (beside ``check`` and ``says``); the ones without a default are required.
@@ -402,7 +406,7 @@ def measure_checks(skeleton: Skeleton, checks: Iterable[ShapeCheck], q_attacker:
     return [_measure(skeleton, check, bodies) for check in checks]
 
 
-def check_shape(skeleton: Skeleton, move: Move | Iterable[ShapeCheck], q_attacker: np.ndarray,
+def check_shape(skeleton: Skeleton, move: Shaped | Iterable[ShapeCheck], q_attacker: np.ndarray,
                 q_defender: np.ndarray) -> list[ShapeResult]:
     """Evaluate a move's shape checks (``move.shape``, or the checks themselves) on one pair of
     configurations ((dof,) each, in one world frame — a simulated tick, or a designed posture in the
@@ -410,12 +414,12 @@ def check_shape(skeleton: Skeleton, move: Move | Iterable[ShapeCheck], q_attacke
     return check_shape_frames(skeleton, move, [(q_attacker, q_defender)])
 
 
-def check_shape_frames(skeleton: Skeleton, move: Move | Iterable[ShapeCheck],
+def check_shape_frames(skeleton: Skeleton, move: Shaped | Iterable[ShapeCheck],
                        frames: Iterable[tuple[np.ndarray, np.ndarray]]) -> list[ShapeResult]:
     """Evaluate the checks on every frame ((q_attacker, q_defender) pairs): a check passes when it
     holds on every frame; its ``measured`` is the worst frame's value (failing by most, or closest to
     failing)."""
-    checks = tuple(move.shape if hasattr(move, "shape") else move)  # type: ignore[union-attr]
+    checks = tuple(move.shape) if hasattr(move, "shape") else tuple(move)
     values = np.array([measure_checks(skeleton, checks, qa, qd) for qa, qd in frames]).reshape(-1, len(checks))
     if len(values) == 0:
         raise ValueError("check_shape_frames needs at least one frame")

@@ -24,9 +24,11 @@ import numpy as np
 
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.moves import Move, MoveError, parse_move
+from topowrestle.control.simulate import start_configurations
 from topowrestle.control.tasks import Tangle
 from topowrestle.fsm.nodes import Edge, Node
 from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm, stored_move_fields
+from topowrestle.topology import writhe_matrix
 
 #: A tangle at this fraction of its goal writhe is held: the attacker keeps tracking it (``Fsm._next``).
 FORMED = 0.5
@@ -62,7 +64,9 @@ class Where:
 class _Position:
     """Where a tangle list stands on one move's path: the path edge it projects on, from node ``i``
     (local index) to the next node ``j`` toward the designed state (None once there) with that edge's
-    ``targets``, the fraction ``f`` ∈ [0, 1] of the way from i to j, and the ``nearest`` node (L∞)."""
+    ``targets``, the fraction ``f`` ∈ [0, 1] of the way from i to j, the ``nearest`` node (L∞), and
+    ``made`` ∈ [0, 1], how much of the hold is made (the mean formation of its tangles; 1 at the designed
+    state)."""
 
     path: _MovePath
     i: int
@@ -70,18 +74,20 @@ class _Position:
     targets: tuple[int, ...]
     f: float
     nearest: int
+    made: float
 
 
 @dataclass(frozen=True)
 class _MovePath:
     """One move's part of the machine: its nodes (global indices), their tangle lists (k, n_routes²),
-    hops from the untangled node and to the designed node, and the E edges that lead one hop closer to
-    the designed state: their start and end (local), targets, vectors L_end − L_start (E, n_routes²) and
-    squared norms (E,)."""
+    hops to the designed node, which of the move's K tangles each node holds (``formed``, k × K), and
+    the E edges that lead one hop closer to the designed state: their start and end (local), targets,
+    formation vectors formed_end − formed_start (E, K) and squared norms (E,); ``rest`` (K,) the writhe
+    of each tangle's chain pair with both wrestlers standing at the move's start placement (the
+    builder's untangled start, ``start_configurations``)."""
 
     nodes: np.ndarray
     lists: np.ndarray
-    from_start: np.ndarray
     to_goal: np.ndarray
     formed: np.ndarray
     edge_start: np.ndarray
@@ -89,6 +95,7 @@ class _MovePath:
     edge_targets: tuple[tuple[int, ...], ...]
     edge_vector: np.ndarray
     edge_norm2: np.ndarray
+    rest: np.ndarray
 
 
 def _hops(n: int, edges: list[tuple[int, int]], source: int) -> np.ndarray:
@@ -161,7 +168,6 @@ class Fsm:
         lists = self.lists[[index[n] for n in local_ids]]
         edges = [(local[e.source], local[e.target], e.targets) for e in self.edges
                  if e.move == name and e.kind == "attack"]
-        start = next(k for k, nid in enumerate(local_ids) if self.nodes[nid].kind == "untangled")
         goal = next(k for k, nid in enumerate(local_ids) if name in self.nodes[nid].designed_for)
         to_goal = _hops(len(local_ids), [(b, a) for a, b, _ in edges], goal)
         toward = [(a, b, targets) for a, b, targets in edges if to_goal[b] == to_goal[a] - 1]  # shortest paths
@@ -173,19 +179,31 @@ class Fsm:
         ends = np.array([b for _, b, _ in toward], int)
         vectors = formed[ends] - formed[starts] if toward else np.zeros((0, formed.shape[1]))
         norm2 = np.maximum(np.einsum("ek,ek->e", vectors, vectors), 1e-12)
+        q_att, q_def = start_configurations(self.skeleton, self._moves[name])
+        rest = self._tangle_writhes(name, writhe_matrix(self.skeleton.segments(q_att), self.skeleton.segments(q_def)))
         return _MovePath(np.array([index[n] for n in local_ids]), lists,
-                         _hops(len(local_ids), [(a, b) for a, b, _ in edges], start), to_goal, formed,
-                         starts, ends, tuple(t for _, _, t in toward), vectors, norm2)
+                         to_goal, formed,
+                         starts, ends, tuple(t for _, _, t in toward), vectors, norm2, rest)
+
+    def _tangle_writhes(self, name: str, T_ab: np.ndarray) -> np.ndarray:
+        """(K,) the writhe w (eq. 2: the sum of its block of T_ab) of each of ``name``'s K tangles."""
+        flat = T_ab.ravel()
+        return np.array([float(flat[self.skeleton.chain_pair_index(t.attacker_chain, t.defender_chain)[0]].sum())
+                         for t in self._moves[name].tangles])
 
     def _formation(self, name: str, T_ab: np.ndarray) -> np.ndarray:
-        """(K,) how far each of ``name``'s K tangles is formed in T_ab: clip(w / w_goal, 0, 1), the
-        writhe w of its chain pair's block (eq. 2)."""
-        flat = T_ab.ravel()
-        out = np.empty(len(self._moves[name].tangles))
-        for k, tangle in enumerate(self._moves[name].tangles):
-            index, _ = self.skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
-            out[k] = float(flat[index].sum()) / tangle.writhe if tangle.writhe else 0.0
-        return np.clip(out, 0.0, 1.0)
+        """(K,) how far each of ``name``'s K tangles is formed in T_ab, 0..1: its writhe's way from where
+        it stands with both wrestlers at the start placement (``rest``) to its goal,
+        clip((w − w_rest) / (w_goal − w_rest), 0, 1). Measured from the rest value, not from 0: limbs
+        that merely stand near each other already wind (a rear choke's arm × neck pair reads 0.28 of its
+        goal at the start placement, which counted a hold not begun as under way). A tangle whose rest
+        writhe is already at its goal counts as formed."""
+        rest = self._paths[name].rest
+        goal = np.array([t.writhe for t in self._moves[name].tangles])
+        span = goal - rest
+        at_rest = goal * span <= 1e-9  # the rest writhe is already at (or beyond) the goal
+        made = (self._tangle_writhes(name, T_ab) - rest) / np.where(at_rest, 1.0, span)
+        return np.where(at_rest, 1.0, np.clip(made, 0.0, 1.0))
 
     # ------------------------------------------------------------------ per-tick queries
     def tangle_list(self, T_ab: np.ndarray) -> np.ndarray:
@@ -246,45 +264,49 @@ class Fsm:
 
     # ------------------------------------------------------------------ an attack's own path
     def _position(self, name: str, L: np.ndarray, T_ab: np.ndarray) -> _Position:
-        """Where the attack ``name`` stands on its path (``_Position``): the nearest node by the tangle
-        list L (L∞, as ``locate``), and the projection of the move's formation (``_formation``: how far
-        each of its tangles is made) on the path edge nearest to it, in the same terms — each state of
-        the path holds some of the move's tangles (1) and not the others (0). A handful of numpy calls.
+        """Where the attack ``name`` stands on its path (``_Position``).
 
-        Why not the tangle list for the progress: projected on the edge leaving the nearest node, it
-        jumped — half-way along an edge the nearest node flips between its ends (a rear choke read
-        0.11, 0.33, 0.11, …: the match counted it under way, then escaped), and the lists carry every
-        limb's incidental contacts, which differ between the builder's idle defender and a match by up
-        to the FSM threshold (a front headlock, fully made in a match, measured 1.0 from its own designed
-        state and 0.9 from an intermediate one, and never locked). The formation is what the path is
-        made of (the paper's intermediate states untangle the move's tangles one by one), is continuous,
-        and reads 1 at the designed state whatever the other limbs do. Nearest to the designed state by
-        the lists also counts as arrived (1.0), as before."""
+        How much of the hold is made is the mean of its tangles' formation (``_formation``: each
+        tangle's writhe on its way from the start placement's value to its goal). The path's states are
+        made of the move's tangles (the paper's intermediate states untangle them one by one), so this
+        is the hop count along the path when every hop forms one tangle — but continuous, and blind to
+        the other limbs' incidental contacts, which differ between the builder's idle defender and a
+        match by up to the FSM threshold. (Measured on the tangle lists instead, the nearest node flipped
+        between an edge's ends half-way along it — a rear choke read 0.11, 0.33, 0.11: under way, then
+        escaped — and a front headlock fully made in a match measured 1.0 from its own designed state
+        and 0.9 from an intermediate one, and never locked.) Nearest to the designed state by the lists
+        also counts as arrived (1.0).
+
+        What to track next is the path edge nearest to the formation, among the edges that form one
+        of the move's tangles (edges that only untangle other limbs do not move the formation)."""
         if name not in self._paths:
             self.move(name)  # raises FsmError
         path = self._paths[name]
         nearest = int(np.abs(path.lists - L).max(axis=1).argmin())
-        if path.to_goal[nearest] == 0 or not path.edge_start.size:  # at the designed state (or a lone node)
-            return _Position(path, nearest, None, (), 1.0 if path.to_goal[nearest] == 0 else 0.0, nearest)
+        if path.to_goal[nearest] == 0:  # at the designed state
+            return _Position(path, nearest, None, (), 1.0, nearest, 1.0)
         x = self._formation(name, T_ab)
-        offsets = x - path.formed[path.edge_start]                                  # (E, K)
-        f = np.clip(np.einsum("ek,ek->e", offsets, path.edge_vector) / path.edge_norm2, 0.0, 1.0)
-        off = np.abs(offsets - f[:, None] * path.edge_vector).max(axis=1)
+        made = float(x.mean()) if x.size else 0.0
+        forming = np.flatnonzero(path.edge_norm2 > 1e-9)
+        if not forming.size:  # a lone node, or no edge forms a tangle: track the whole move
+            return _Position(path, nearest, None, (), made, nearest, made)
+        start, vector = path.edge_start[forming], path.edge_vector[forming]
+        offsets = x - path.formed[start]                                                # (E, K)
+        f = np.clip(np.einsum("ek,ek->e", offsets, vector) / path.edge_norm2[forming], 0.0, 1.0)
+        off = np.abs(offsets - f[:, None] * vector).max(axis=1)
         # Ties — past the end of one edge is the start of the next — go to the edge further along, so
         # an attack at a state tracks the next one's tangles.
         tied = np.flatnonzero(off <= off.min() + 1e-9)
-        e = int(tied[np.argmax((path.from_start[path.edge_start] + f)[tied])])
-        i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[e])
+        along = path.formed[start].sum(axis=1) + f
+        e = int(forming[tied[np.argmax(along[tied])]])
+        i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[forming == e][0])
         if path.to_goal[j] == 0 and fe >= 1.0:  # on the designed state itself
-            return _Position(path, j, None, (), 1.0, nearest)
-        return _Position(path, i, j, path.edge_targets[e], fe, nearest)
+            return _Position(path, j, None, (), 1.0, nearest, 1.0)
+        return _Position(path, i, j, path.edge_targets[e], fe, nearest, made)
 
     @staticmethod
     def _progress(pos: _Position) -> float:
-        if pos.j is None:
-            return pos.f
-        done = float(pos.path.from_start[pos.i])
-        return min(1.0, (done + pos.f) / (done + float(pos.path.to_goal[pos.i])))
+        return pos.made
 
     def _next(self, name: str, pos: _Position, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """The next edge's targets, plus every tangle of the move already half formed in T_ab: an attack
@@ -310,8 +332,8 @@ class Fsm:
         return tuple(sorted(m for m in self._secured(pos).members if m != name))
 
     def progress(self, name: str, T_ab: np.ndarray) -> float:
-        """0..1 along ``name``'s path from the untangled state to its designed state: (hops from the
-        untangled node to the nearest node + the fraction of the next edge) / (that path's length)."""
+        """0..1 from the untangled state to ``name``'s designed state: how much of the hold is made (the
+        mean formation of its tangles, see ``_position``)."""
         return self._progress(self._position(name, self.tangle_list(T_ab), T_ab))
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
