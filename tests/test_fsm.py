@@ -82,8 +82,13 @@ def test_each_designed_posture_simulated_from_its_start_is_located_at_its_own_no
     assert location.node == designed_node(fsm, name)
     assert fsm.progress(name, T) == 1.0
     assert fsm.next_tangles(name, T) == move.tangles
-    for tangle in move.tangles:  # the targets are what the QP reaches (tuned, like rear_choke)
-        assert abs(tangle_block(skeleton, T, tangle).sum() - tangle.writhe) <= 0.05
+    # The goals are measured on a drawing (the designed posture), not copied from what the QP reached:
+    # each tangle must be made — most of the way from its writhe at the start placement to its goal.
+    q_att0, q_def0 = start_configurations(skeleton, move)
+    T_rest = writhe_of(skeleton, q_att0, q_def0)
+    for tangle in move.tangles:
+        rest, reached = (float(tangle_block(skeleton, M, tangle).sum()) for M in (T_rest, T))
+        assert (reached - rest) / (tangle.writhe - rest) >= 0.8, (name, tangle, rest, reached)
 
 
 # ---------------------------------------------------------------- the graph
