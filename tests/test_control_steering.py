@@ -195,7 +195,7 @@ def choke_keyframe(skeleton, moves):
     return posture_of(skeleton, q_att, q_def), T
 
 
-def designed_move(posture: dict, pairs=(("right_arm", "neck_head"), ("left_arm", "neck_head"))) -> dict:
+def designed_move(posture: dict, pairs=(("right_arm", "neck_head"), ("right_arm", "right_arm"))) -> dict:
     return {"format": 1, "name": "keyframe_choke", "display_name": "Keyframe choke",
             "start": {"relation": "behind", "distance": 0.3}, "designed_posture": posture,
             "tangles": [{"attacker": a, "defender": d} for a, d in pairs]}
