@@ -267,6 +267,8 @@ def test_the_library_loads_and_every_move_is_valid(skeleton):
 ])
 def test_invalid_moves_are_refused_with_the_field_named(skeleton, change, message):
     data = load_moves(skeleton)["rear_choke"].to_dict()
+    if "tangles" in change:  # typed goals: the move without its designed posture (the two do not mix)
+        data.pop("designed_posture", None)
     data.update(change)
     with pytest.raises(MoveError, match=message):
         parse_move(data, skeleton)
