@@ -50,7 +50,9 @@ class Where:
     ``location``: the nearest node of the current relation (as ``locate``); ``path_node``: the nearest
     node of the attack's own path; ``progress`` 0..1 along that path to the designed state;
     ``tangles``: what the attacker should track now; ``switches``: the moves it can switch to from the
-    state it has secured; ``counters``: the counter moves the defender may launch from ``location``."""
+    state it has secured; ``counters``: the counter moves the defender may launch from ``location``;
+    ``formation``: how far each of the move's tangles is made, 0..1 (``Fsm._formation``), in the move's
+    order."""
 
     location: Location
     path_node: str
@@ -58,6 +60,7 @@ class Where:
     tangles: tuple[Tangle, ...]
     switches: tuple[str, ...]
     counters: tuple[str, ...]
+    formation: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -237,7 +240,8 @@ class Fsm:
         location = self._locate(L, rel)
         pos = self._position(name, L, T_ab)
         return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], self._progress(pos),
-                     self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)))
+                     self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)),
+                     tuple(float(f) for f in self._formation(name, T_ab)))
 
     def attacks(self, node: str | None) -> list[str]:
         """Moves A may launch as the attacker from ``node`` ([] for None)."""

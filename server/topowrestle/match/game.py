@@ -312,7 +312,7 @@ class MatchLogic:
         a, d = attack.attacker, attack.defender
         view = self.offers.attack(attack.move, self._T(state, a), state.duel.q(a), state.duel.q(d))
         state.node = view.node
-        verdict = attack.clock.judge(view.progress, state.clock, self.settings)
+        verdict = attack.clock.judge(view.progress, state.clock, self.settings, view.formation)
         if verdict is Verdict.LOCK:
             out.event(state, "lock", seat=a, move=attack.move)
             self.phases.end_round(state, a, "lock", out)

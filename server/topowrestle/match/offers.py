@@ -47,7 +47,8 @@ class AttackView:
 
     ``progress`` 0..1 along the move's path to its designed state; ``tangles`` what the attacker should
     track now; ``switches`` other moves the attacker may switch to from here; ``counters`` moves the
-    defender may launch (becoming the attacker); ``node`` the located FSM node (None: outside).
+    defender may launch (becoming the attacker); ``node`` the located FSM node (None: outside);
+    ``formation`` how far each of the move's tangles is made (0..1, the move's order).
     """
 
     node: str | None
@@ -55,6 +56,7 @@ class AttackView:
     tangles: tuple[Tangle, ...]
     switches: tuple[str, ...]
     counters: tuple[str, ...]
+    formation: tuple[float, ...] = ()
 
 
 class Offers:
@@ -110,7 +112,8 @@ class Offers:
         of the located node."""
         where = self._fsm.where(move, T_ad, self._relation(self.skeleton, q_a, q_d))
         switches = tuple(m for m in where.switches if not self.is_counter(m))
-        return AttackView(where.location.node, where.progress, where.tangles, switches, where.counters)
+        return AttackView(where.location.node, where.progress, where.tangles, switches, where.counters,
+                          where.formation)
 
     def switch(self, from_move: str, to_move: str, T_ad: np.ndarray) -> tuple[Tangle, ...] | None:
         """Tangles kept when switching mid-way, or None when the FSM has no such switch from here (or

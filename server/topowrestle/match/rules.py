@@ -17,7 +17,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -38,6 +38,7 @@ class AttackClock:
     peak: float = 0.0
     progress: float = 0.0
     lock_since: float | None = None
+    tangle_peaks: list[float] = field(default_factory=list)  # each tangle's highest formation so far
     rose_at: float = field(init=False)  # when the peak last rose by stall_progress_step (at first: the start)
 
     def __post_init__(self) -> None:
@@ -47,14 +48,28 @@ class AttackClock:
         """Seconds the designed state has been held (0 when not in it)."""
         return 0.0 if self.lock_since is None else now - self.lock_since
 
-    def judge(self, progress: float, now: float, settings: Settings) -> Verdict | None:
-        """Record this tick's ``progress`` (0..1) at match time ``now`` and say whether the attack ended."""
+    def judge(self, progress: float, now: float, settings: Settings,
+              formation: Sequence[float] = ()) -> Verdict | None:
+        """Record this tick's ``progress`` (0..1) at match time ``now`` and say whether the attack ended.
+
+        ``formation`` (optional): how far each of the move's tangles is made (0..1). The attack is
+        escaped (untangled) when its progress falls back below ``escape_progress`` once under way
+        (``engaged_progress``) — or when one tangle does: a tangle once made that far, then undone, is a
+        part of the hold the defender slipped out of (the paper's kneel ducks the neck out of a rear
+        choke's arm), whatever the others hold (the choke's arm × arm tangle stays made as the defender
+        kneels, and the mean alone never fell)."""
         self.progress = progress
         if progress >= self.peak + settings.stall_progress_step:
             self.peak, self.rose_at = progress, now
         else:
             self.peak = max(self.peak, progress)
+        if len(self.tangle_peaks) != len(formation):
+            self.tangle_peaks = [0.0] * len(formation)
+        self.tangle_peaks = [max(p, f) for p, f in zip(self.tangle_peaks, formation, strict=True)]
         if self.peak >= settings.engaged_progress and progress < settings.escape_progress:
+            return Verdict.ESCAPE_UNTANGLED
+        if any(p >= settings.engaged_progress and f < settings.escape_progress
+               for p, f in zip(self.tangle_peaks, formation, strict=True)):
             return Verdict.ESCAPE_UNTANGLED
         assert self.rose_at is not None  # (set in __post_init__)
         if self.lock_since is None and progress < settings.lock_progress and \
