@@ -32,6 +32,10 @@ def match(logic) -> HeadlessMatch:
     return HeadlessMatch(logic)
 
 
+#: A hold a kneel escapes when it comes once the attack is under way (a tangle is undone).
+ESCAPED_MOVE = "front_bear_hug"
+
+
 def started(logic) -> HeadlessMatch:
     m = HeadlessMatch(logic)
     m.start()
@@ -217,25 +221,28 @@ def test_a_defender_who_ducks_out_escapes_and_the_attack_ends(logic):
 
 @pytest.mark.parametrize("escape_progress", [0.12, 0.05])
 def test_the_escape_point_follows_the_escape_progress_setting(logic, escape_progress):
-    # The attack clock alone judges: nothing in the Duel ends the attack at a threshold of its own.
+    # The attack clock alone judges: nothing in the Duel ends the attack at a threshold of its own. What
+    # it judges is the hold's progress and each tangle's formation: an attack under way is escaped once
+    # either falls back below the setting (a tangle: once it was made to engaged_progress).
     settings = Settings(**{**FAST.as_dict(), "escape_progress": escape_progress, "attack_stall_s": 60.0})
     m = started(MatchLogic(settings, logic.skeleton, logic.moves, logic.offers))
-    launch(m, "rear_choke")
+    launch(m, ESCAPED_MOVE)
     attack = m.state.attack
-    # The paper's escape: kneel as the choke closes (once it is under way; a kneel before the attacker's
-    # arm has begun to wrap only lowers the neck it wraps, and the attack then stalls instead).
     escaper = make_brain("escaper", 1, logic.welcome(m.state, 1, None, m.now), react_progress=0.3, level="hard")
     protocol = Protocol(settings, 20, tuple(logic.moves))
-    judged = []  # the progress the clock judged, tick by tick
+    held = []  # tick by tick: the least of the progress and of the tangles made so far, as the clock judged
 
     def escaped(s) -> bool:
-        judged.append(attack.clock.progress)
+        clock = attack.clock
+        made = [f for f, peak in zip(clock.formation, clock.tangle_peaks, strict=True)
+                if peak >= settings.engaged_progress]
+        held.append(min([clock.progress, *made]) if clock.peak >= settings.engaged_progress or made else None)
         return s.phase is not Phase.ATTACK
 
     m.run(900, until=escaped, each=lambda s: bot_intents(m, {1: escaper}, protocol))
     assert m.events("escape")[-1]["reason"] == "untangled" and m.state.escapes == [0, 1]
-    engaged = next(k for k, p in enumerate(judged) if p >= settings.engaged_progress)
-    assert judged[-1] < escape_progress <= min(judged[engaged:-1])
+    under_way = [h for h in held if h is not None]
+    assert under_way[-1] < escape_progress <= min(under_way[:-1])
 
 
 def test_the_attacker_may_switch_move_mid_way(logic):

@@ -55,6 +55,22 @@ def feed(clock: AttackClock, progresses, dt=0.1, start=0.0, **kw):
     return verdicts
 
 
+def test_a_tangle_made_then_undone_is_an_escape_whatever_the_others_hold():
+    """The paper's kneel ducks the neck out of a rear choke's arm while its arm × arm tangle stays made:
+    the mean progress never falls, but the part of the hold the defender slipped out of ends it."""
+    clock = AttackClock(0.0)
+    formations = [(0.1, 1.0), (0.4, 1.0), (0.6, 1.0), (0.3, 1.0), (0.2, 1.0), (0.05, 1.0)]
+    verdicts = [clock.judge(sum(f) / 2, 0.1 * (k + 1), S, f) for k, f in enumerate(formations)]
+    assert verdicts[:-1] == [None] * 5 and verdicts[-1] is Verdict.ESCAPE_UNTANGLED
+    assert min(sum(f) / 2 for f in formations) > S.escape_progress  # the mean alone would go on
+
+
+def test_a_tangle_never_made_as_far_as_engaged_may_come_and_go():
+    clock = AttackClock(0.0)
+    formations = [(0.2, 0.6), (0.25, 0.8), (0.0, 0.9), (0.1, 0.95)]
+    assert [clock.judge(sum(f) / 2, 0.1 * (k + 1), S, f) for k, f in enumerate(formations)] == [None] * 4
+
+
 def test_holding_the_designed_state_for_lock_hold_s_is_a_lock():
     clock = AttackClock(0.0)
     verdicts = feed(clock, [0.5, 0.8, 0.95] + [0.95] * 30)

@@ -38,6 +38,7 @@ class AttackClock:
     peak: float = 0.0
     progress: float = 0.0
     lock_since: float | None = None
+    formation: tuple[float, ...] = ()  # each tangle's formation, this tick
     tangle_peaks: list[float] = field(default_factory=list)  # each tangle's highest formation so far
     rose_at: float = field(init=False)  # when the peak last rose by stall_progress_step (at first: the start)
 
@@ -58,7 +59,7 @@ class AttackClock:
         part of the hold the defender slipped out of (the paper's kneel ducks the neck out of a rear
         choke's arm), whatever the others hold (the choke's arm × arm tangle stays made as the defender
         kneels, and the mean alone never fell)."""
-        self.progress = progress
+        self.progress, self.formation = progress, tuple(formation)
         if progress >= self.peak + settings.stall_progress_step:
             self.peak, self.rose_at = progress, now
         else:
