@@ -8,8 +8,10 @@ of the wrestler being solved ("self"), shape (n_att, n_def, dof).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 
@@ -137,6 +139,25 @@ class StepContext:
     def dof(self) -> int:
         return self.skeleton.dof
 
+    def memo(self, key: object, compute: Callable[[], Any]) -> Any:
+        """``compute()`` once per step and ``key``: what several tasks and limits of one step read alike
+        (a yielding defender's contacts and pressed pairs feed ``PostureTask`` and ``YieldTask``)."""
+        memo = self.__dict__.setdefault("_memo", {})
+        if key not in memo:
+            memo[key] = compute()
+        return memo[key]
+
+    @cached_property
+    def dT_dq_flat(self) -> np.ndarray:
+        """``dT_dq`` as (n_att·n_def, dof), C-contiguous, made once per step (the defender's ∂T/∂q is
+        a transposed view, which every ``reshape`` would copy again)."""
+        return np.ascontiguousarray(self.dT_dq.reshape(-1, self.dof))
+
+    @cached_property
+    def T_flat(self) -> np.ndarray:
+        """T as (n_att·n_def,), C-contiguous."""
+        return np.ascontiguousarray(self.pair.T.reshape(-1))
+
     @cached_property
     def near_pairs(self) -> NearPairs:
         """Attacker × defender capsule pairs within ``NEAR_CLEARANCE`` m, with exact clearance.
@@ -167,6 +188,10 @@ class StepContext:
         seg = self.me.segments
         radii, reach = self.skeleton.radii, self.skeleton.bounding_radii
         i, j = self_clearance_pairs(self.skeleton)
+        if kernels.compiled():  # both stages in one compiled pass over the candidate pairs
+            from topowrestle.control._row_kernels import self_pairs
+
+            return NearPairs(*self_pairs(np.ascontiguousarray(seg), i, j, radii, reach, NEAR_CLEARANCE))
         mid = seg[:, 0] + seg[:, 1]
         gap = (mid[i] - mid[j]) * 0.5
         near = np.sqrt(np.einsum("kc,kc->k", gap, gap)) - reach[i] - reach[j] < NEAR_CLEARANCE
@@ -181,6 +206,10 @@ class StepContext:
         are the solved wrestler's own (``self_pairs``), so both capsules move with q."""
         if own:
             J = self.me.jacobian
+            if kernels.compiled():
+                from topowrestle.control._row_kernels import own_clearance_jacobian
+
+                return own_clearance_jacobian(np.ascontiguousarray(near.gradient), J, near.i, near.j)
             return (np.einsum("kpc,kpcd->kd", near.gradient[:, :2], J[near.i])
                     + np.einsum("kpc,kpcd->kd", near.gradient[:, 2:], J[near.j]))
         if kernels.compiled():

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from topowrestle import kernels
 from topowrestle.body import Skeleton
 from topowrestle.control.context import NearPairs, StepContext
 from topowrestle.control.geometry import frame_paths
@@ -79,21 +80,30 @@ class Compliance:
         return self.weight > 0.0
 
     def contacts(self, ctx: StepContext) -> NearPairs:
-        """The defender's step: near pairs in contact (clearance below the skin) on a yielding segment."""
-        near = ctx.near_pairs
-        return near.subset((near.clearance < self.skin) & self.yielding[near.j])
+        """The defender's step: near pairs in contact (clearance below the skin) on a yielding segment
+        (once per step: ``PostureTask`` and ``YieldTask`` both ask)."""
+        def compute() -> NearPairs:
+            near = ctx.near_pairs
+            return near.subset((near.clearance < self.skin) & self.yielding[near.j])
+
+        return ctx.memo(("contacts", id(self)), compute)
 
     def pressed_writhe(self, ctx: StepContext) -> np.ndarray:
         """The defender's step: flat indices into T of pairs beyond σ on a yielding defender segment."""
-        t = ctx.T.ravel()
-        n_def = ctx.T.shape[1]
-        over = np.flatnonzero(np.abs(t) > self.sigma_bound)
-        return over[self.yielding[over % n_def]]
+        def compute() -> np.ndarray:
+            t = ctx.T_flat
+            n_def = ctx.T.shape[1]
+            over = np.flatnonzero(np.abs(t) > self.sigma_bound)
+            return over[self.yielding[over % n_def]]
+
+        return ctx.memo(("pressed_writhe", id(self)), compute)
 
     def pressed_dofs(self, ctx: StepContext) -> np.ndarray:
         """The defender's step: (dof,) bool, the joints of every pressed chain."""
-        segments = np.union1d(self.contacts(ctx).j, self.pressed_writhe(ctx) % ctx.T.shape[1])
-        return self.chain_dofs[segments].any(axis=0) if len(segments) else np.zeros(ctx.dof, bool)
+        pressed = np.zeros(len(self.weight), bool)  # the pressed segments, contact or writhe
+        pressed[self.contacts(ctx).j] = True
+        pressed[self.pressed_writhe(ctx) % ctx.T.shape[1]] = True
+        return self.chain_dofs[pressed].any(axis=0)
 
 
 class Limit:
@@ -158,15 +168,15 @@ class UprightTrunk(Limit):
 
     def box(self, ctx: StepContext) -> tuple[np.ndarray, np.ndarray]:
         lb, ub = np.full(ctx.dof, -np.inf), np.full(ctx.dof, np.inf)
-        k = list(self.dofs)
-        q = ctx.me.q[k]
-        if self.bounds is None:
-            upper, lower = np.full(len(k), self.max_flex), np.full(len(k), -self.max_flex)
-        else:
-            upper = np.maximum(self.max_flex, np.asarray(self.bounds) + self.margin)
-            lower = np.minimum(-self.max_flex, np.asarray(self.bounds) - self.margin)
-        ub[k] = np.maximum(upper - q, 0.0)
-        lb[k] = np.minimum(lower - q, 0.0)
+        q = ctx.me.q
+        for n, k in enumerate(self.dofs):  # a few DOFs: Python floats, not small arrays
+            if self.bounds is None:
+                upper, lower = self.max_flex, -self.max_flex
+            else:
+                upper = max(self.max_flex, self.bounds[n] + self.margin)
+                lower = min(-self.max_flex, self.bounds[n] - self.margin)
+            ub[k] = max(upper - q[k], 0.0)
+            lb[k] = min(lower - q[k], 0.0)
         return lb, ub
 
 
@@ -186,6 +196,16 @@ class WritheBound(Limit):
     name = "writhe"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
+        if kernels.compiled():  # the pruning and the rows in one compiled pass (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import writhe_bound_rows
+
+            n_def = ctx.T.shape[1]
+            if self.compliance is not None and ctx.side == 0:
+                sigma_columns = self.sigma + self.compliance.sigma
+            else:
+                sigma_columns = np.full(n_def, float(self.sigma))
+            A, lower, upper = writhe_bound_rows(ctx.dT_dq_flat, ctx.T_flat, step, sigma_columns)
+            return LimitRows(A, lower, upper) if len(lower) else None
         G = ctx.dT_dq.reshape(-1, ctx.dof)
         t = ctx.T.ravel()
         reach = np.abs(G) @ step
@@ -261,6 +281,12 @@ class Floor(Limit):
     name = "floor"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
+        if kernels.compiled():  # (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import floor_rows
+
+            A, lower = floor_rows(ctx.me.segments, ctx.me.jacobian, ctx.skeleton.radii, float(self.near),
+                                  float(self.margin), float(self.recovery))
+            return LimitRows(A, lower, np.full(len(lower), np.inf)) if len(lower) else None
         height = ctx.me.segments[:, :, 2] - ctx.skeleton.radii[:, None]  # (n, 2)
         near = np.argwhere(height < self.near)
         if len(near) == 0:
@@ -285,6 +311,12 @@ class SupportLimit(Limit):
     name = "support"
 
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
+        if kernels.compiled():  # (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import support_rows
+
+            me = ctx.me
+            return LimitRows(*support_rows(np.ascontiguousarray(self.anchors.reshape(-1, 3)), float(me.q[3]), me.com,
+                                           me.com_jacobian, float(self.margin), float(self.recovery)))
         heading = ctx.me.q[3]
         c, s = np.cos(heading), np.sin(heading)
         axes = np.array([[c, s], [-s, c]])  # rows: the heading frame's forward and left, in world xy

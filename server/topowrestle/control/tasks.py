@@ -12,15 +12,19 @@ The tasks stay in one module (~400 lines): each is a short class and they are re
 
 from __future__ import annotations
 
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from topowrestle import kernels
 from topowrestle.body import Pose, Skeleton
 from topowrestle.control.context import StepContext
 from topowrestle.control.geometry import segment_point
 from topowrestle.control.limits import Compliance
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, topology_coordinates_and_gradient
+from topowrestle.topology.coordinates import _desired
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,18 @@ class WritheTask(Task):
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, (n1, n2) = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
+        if kernels.compiled():  # the same rows in one compiled pass (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import writhe_task_rows
+
+            target = self.target
+            T_d = _desired(n1, n2, float(target.writhe), float(target.center[0]), float(target.center[1]),
+                           float(target.density))
+            near = max(type(self).writhe_first * abs(self.tangle.writhe), 0.005)  # as shape_gate
+            return TaskRows(*writhe_task_rows(
+                ctx.dT_dq_flat, ctx.T_flat, index, n1, n2, T_d.ravel(), float(self.element_weight),
+                float(self.writhe_weight), float(self.coordinate_weight), float(self.tangle.writhe), near,
+                float(target.center[0]), float(target.center[1]), float(target.density),
+                float(self.max_center_error), float(self.max_density_error)))
         T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
         G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
         T_block = ctx.T.reshape(-1)[index]
@@ -483,15 +499,24 @@ class RootTask(Task):
 
     def step(self, q: np.ndarray, dt: float) -> tuple[np.ndarray, float]:
         """This tick's commanded root motion from ``q``: planar step (2,) m and turn (rad), speed-bounded."""
-        step = np.asarray(self.target_xy, float) - q[[0, 1]]
+        step = np.asarray(self.target_xy, float) - q[:2]
         reach = self.max_speed * dt
-        norm = float(np.linalg.norm(step))
+        norm = math.sqrt(float(step @ step))
         if norm > reach:
             step *= reach / norm
-        turn = float(np.angle(np.exp(1j * (self.target_heading - q[3]))))
-        return step, float(np.clip(turn, -self.max_turn * dt, self.max_turn * dt))
+        turned = float(self.target_heading - q[3])
+        turn = math.atan2(math.sin(turned), math.cos(turned))  # wrapped to (−π, π]
+        return step, min(max(turn, -self.max_turn * dt), self.max_turn * dt)
 
     def rows(self, ctx: StepContext) -> TaskRows:
         step, turn = self.step(ctx.me.q, ctx.dt)
-        A = np.eye(ctx.dof)[list(self.dofs)]
+        A = _selector(ctx.dof, self.dofs)
         return TaskRows(A, np.array([step[0], step[1], turn]), np.full(3, self.weight))
+
+
+@functools.cache
+def _selector(dof: int, dofs: tuple[int, ...]) -> np.ndarray:
+    """Rows ``dofs`` of the (dof × dof) identity (read-only, cached)."""
+    rows = np.eye(dof)[list(dofs)]
+    rows.setflags(write=False)
+    return rows
