@@ -119,7 +119,7 @@ def take_step(skeleton: Skeleton, pair: PairState, side: int, tasks: Sequence[Ta
         x = np.minimum(np.maximum(result.x, problem.lb), problem.ub)  # np.clip's wrapper costs more
         me = ctx.me
         alpha, error = 1.0, np.inf
-        change = ctx.dT_dq @ x  # the linear prediction of ΔT for the full step; halvings scale it
+        change = (ctx.dT_dq_flat @ x).reshape(ctx.T.shape)  # the linear prediction of ΔT; halvings scale it
         for halvings in range(settings.max_halvings + 1):
             candidate = pair.with_body(side, BodyState.of(skeleton, me.q + alpha * x))
             moved = candidate.T - ctx.T  # the actual ΔT against its prediction alpha·change

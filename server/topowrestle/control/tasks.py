@@ -112,8 +112,8 @@ class WritheTask(Task):
                 float(target.center[0]), float(target.center[1]), float(target.density),
                 float(self.max_center_error), float(self.max_density_error)))
         T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
-        G = ctx.dT_dq.reshape(-1, ctx.dof)[index]
-        T_block = ctx.T.reshape(-1)[index]
+        G = ctx.dT_dq_flat[index]
+        T_block = ctx.T_flat[index]
         b = T_d.ravel() - T_block
         g = G.sum(axis=0)  # ∂w/∂q
         gate = self.shape_gate(self.tangle, float(T_block.sum()))
@@ -298,8 +298,8 @@ class WritheOnlyTask(Task):
 
     def rows(self, ctx: StepContext) -> TaskRows:
         index, _ = ctx.skeleton.chain_pair_index(self.tangle.attacker_chain, self.tangle.defender_chain)
-        G = ctx.dT_dq.reshape(-1, ctx.dof)[index].sum(axis=0)[None, :]
-        return TaskRows(G, np.array([self.writhe - ctx.T.reshape(-1)[index].sum()]), np.array([self.weight]))
+        G = ctx.dT_dq_flat[index].sum(axis=0)[None, :]
+        return TaskRows(G, np.array([self.writhe - ctx.T_flat[index].sum()]), np.array([self.weight]))
 
 
 @dataclass
@@ -471,8 +471,8 @@ class YieldTask(Task):
         pressed = c.pressed_writhe(ctx)
         if len(contacts.i) == 0 and len(pressed) == 0:
             return None
-        G = ctx.dT_dq.reshape(-1, ctx.dof)
-        t = ctx.T.ravel()[pressed]
+        G = ctx.dT_dq_flat
+        t = ctx.T_flat[pressed]
         n_def = ctx.T.shape[1]
         A = [ctx.clearance_jacobian(contacts), G[pressed]]
         b = [np.minimum(c.skin - contacts.clearance, self.rate),
