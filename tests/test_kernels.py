@@ -18,7 +18,10 @@ import pytest
 from topowrestle import kernels
 from topowrestle.control.context import NEAR_CLEARANCE, BodyState, PairState, StepContext
 from topowrestle.control.geometry import segment_distance_rows, segment_distances
-from topowrestle.topology import desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
+from topowrestle.control.limits import CapsuleClearance, SelfClearance, StepBound, SupportLimit, WritheBound
+from topowrestle.control.step import build_problem
+from topowrestle.control.tasks import Tangle, Task, WritheTask
+from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
 
 pytestmark = pytest.mark.unit
 
@@ -256,23 +259,218 @@ def test_topology_coordinates(skeleton):
         close(np.array([ref.writhe, *ref.center, ref.density]), np.array([out.writhe, *out.center, out.density]))
 
 
-# ---------------------------------------------------------------- a whole tick
-def test_a_duel_follows_the_same_trajectory_with_either_backend(skeleton):
+# ---------------------------------------------------------------- task and limit rows
+def rows_of(obj, ctx, step):
+    """Every array a task's or limit's rows (and box) are made of, in order (None: no rows)."""
+    if isinstance(obj, Task):
+        r = obj.rows(ctx)
+        return None if r is None else [r.A, r.b, r.weight]
+    r, box = obj.rows(ctx, step), obj.box(ctx)
+    return [*(() if r is None else (r.A, r.l, r.u)), *(() if box is None else box)]
+
+
+def compare_rows(ref, out, what):
+    assert (ref is None) == (out is None), what
+    if ref is None:
+        return
+    assert len(ref) == len(out), what
+    for a, b in zip(ref, out, strict=True):
+        a, b = np.asarray(a, float), np.asarray(b, float)
+        assert a.shape == b.shape, what
+        finite = np.isfinite(a)
+        np.testing.assert_array_equal(np.isfinite(b), finite, err_msg=what)
+        np.testing.assert_array_equal(b[~finite], a[~finite], err_msg=what)
+        close(a[finite], b[finite])
+
+
+@pytest.fixture(scope="module")
+def duel_states(skeleton):
+    """(pair, side, tasks, limits) of both steps, sampled from a yielding rear choke closing and
+    holding, with the defender dragged away, and from free play with both players dragging."""
     from topowrestle.control.duel import Duel
     from topowrestle.control.moves import load_moves
     from topowrestle.control.simulate import start_configurations
 
     move = load_moves(skeleton)["rear_choke"]
-    finals = []
+    hand = skeleton.end_effectors["right_hand"]
+    states = []
+    with kernels.use("numba"):
+        for attack in (True, False):
+            duel = Duel(skeleton, *start_configurations(skeleton, move))
+            duel.set_roles(0, move if attack else None)
+            for k in range(240):
+                if attack and k == 150:
+                    duel.set_drag(1, 0, hand, 1.0, np.array([0.3, -0.4, 1.2]))
+                if not attack:
+                    for w in (0, 1):
+                        chest = duel.body(1 - w).segments[skeleton.segment_index["chest"]].mean(axis=0)
+                        circle = [0.25 * np.cos(k / 30 + w), 0.25 * np.sin(k / 30 + w), 0.0]
+                        duel.set_drag(w, 0, hand, 1.0, chest + circle)
+                if k % 30 == 29:
+                    for side, wrestler in ((0, duel.attacker), (1, duel.defender)):
+                        limits = [*duel.limits, SupportLimit(duel.wrestlers[wrestler].foot_anchors)]
+                        if side == 0 and duel.move is not None:
+                            limits.append(duel._upright())
+                        states.append((duel.pair, side, duel._tasks(wrestler), limits))
+                duel.tick()
+    return states
+
+
+def test_task_and_limit_rows_match_reference_on_duel_states(skeleton, duel_states):
+    """Every task's and limit's rows, and the assembled QP, with the compiled row builders
+    (``control/_row_kernels.py``) against the numpy reference, on states of real duels."""
+    step = StepBound().vector(skeleton.dof)
+    seen: dict[str, int] = {}
+    for pair, side, tasks, limits in duel_states:
+        contexts = {}
+        for name in kernels.BACKENDS:
+            with kernels.use(name):
+                contexts[name] = StepContext.of(skeleton, pair, side, 1 / 60)
+        for obj in [*tasks, *limits]:
+            with kernels.use("numpy"):
+                ref = rows_of(obj, contexts["numpy"], step)
+            with kernels.use("numba"):
+                out = rows_of(obj, contexts["numba"], step)
+            compare_rows(ref, out, f"{type(obj).__name__} (side {side})")
+            label = type(obj).__name__
+            if isinstance(obj, WritheTask) and ref is not None:
+                block, _ = skeleton.chain_pair_index(obj.tangle.attacker_chain, obj.tangle.defender_chain)
+                label += " with coordinate rows" if len(ref[1]) > block.size + 1 else ""
+            if ref and len(ref[0]):
+                seen[label] = seen.get(label, 0) + 1
+        problems = []
+        for name in kernels.BACKENDS:
+            with kernels.use(name):
+                problems.append(build_problem(contexts[name], tasks, limits, 0.02))
+        ref_p, out_p = problems
+        compare_rows([ref_p.P, ref_p.q, ref_p.A, ref_p.l, ref_p.u, ref_p.lb, ref_p.ub],
+                     [out_p.P, out_p.q, out_p.A, out_p.l, out_p.u, out_p.lb, out_p.ub], f"problem (side {side})")
+        assert ref_p.row_groups == out_p.row_groups
+    # every compiled builder was exercised with rows to compare
+    for label in ("WritheTask", "WritheTask with coordinate rows", "YieldTask", "WritheBound", "CapsuleClearance",
+                  "SelfClearance", "Floor", "SupportLimit", "SeparationTask", "PostureTask"):
+        assert seen.get(label, 0) > 0, (label, seen)
+
+
+def fake_context(skeleton, T, dT_dq, side=0):
+    """A StepContext whose writhe matrix and ∂T/∂q are given (random or degenerate) arrays."""
+    body = BodyState.of(skeleton, skeleton.neutral())
+    pair = PairState(body, body, T, np.zeros((*T.shape, 4, 3)))
+    return StepContext(skeleton, pair, side, 1 / 60, dT_dq)
+
+
+def test_writhe_task_rows_random_and_degenerate_blocks(skeleton):
+    """WritheTask's kernel (element, total-writhe and coordinate rows) on blocks whose coordinates are
+    degenerate — empty, a single cell (isotropic), a line, the gate's edges — and on random ones."""
+    rng = np.random.default_rng(11)
+    n = skeleton.n_segments
+    tangle = Tangle("right_arm", "neck_head", 0.4, (0.05, 0.05), -0.4)
+    index, (n1, n2) = skeleton.chain_pair_index(tangle.attacker_chain, tangle.defender_chain)
+    blocks = [np.zeros((n1, n2)), np.eye(n1, n2) * 0.1]
+    single = np.zeros((n1, n2))
+    single[1, 1] = 0.4
+    line = np.zeros((n1, n2))
+    line[:, 0] = 0.1
+    blocks += [single, line, -line]
+    blocks += [rng.normal(0, 0.1, (n1, n2)) for _ in range(6)]
+    gates = (0.4, 0.4 - 0.004, 0.4 - 0.0075, 0.4 - 0.01, 0.3)  # full, partial and no shape rows
+    cases = 0
+    for block in blocks:
+        for goal in gates:
+            T = rng.normal(0, 0.05, (n, n))
+            if np.abs(block).sum() > 0:
+                block = block * (goal / block.sum()) if abs(block.sum()) > 1e-9 else block
+            T.reshape(-1)[index] = block.ravel()
+            for G in (rng.normal(0, 1.0, (n, n, skeleton.dof)), np.zeros((n, n, skeleton.dof))):
+                target = TopologyCoordinates(goal, tuple(rng.uniform(-0.3, 0.3, 2)), rng.uniform(-0.7, 0.7))
+                task = WritheTask(tangle, target)
+                ctx = fake_context(skeleton, T, G)
+                with kernels.use("numpy"):
+                    ref = rows_of(task, ctx, None)
+                with kernels.use("numba"):
+                    out = rows_of(task, fake_context(skeleton, T, G), None)
+                compare_rows(ref, out, f"WritheTask block {block.ravel()[:3]} goal {goal}")
+                cases += len(ref[1]) > n1 * n2 + 1
+    assert cases > 10  # the coordinate rows were compared, not only the element rows
+
+
+def test_writhe_bound_rows_random_and_beyond_sigma(skeleton):
+    from topowrestle.control.limits import Compliance
+
+    rng = np.random.default_rng(12)
+    n = skeleton.n_segments
+    step = StepBound().vector(skeleton.dof)
+    compliance = Compliance.of(skeleton)
+    for scale in (0.0, 0.05, 1.0, 5.0):
+        T = rng.normal(0, 0.15, (n, n))
+        T[0, :3] = [0.2, -0.2, 0.5]  # on σ and beyond it (relaxed to |T|)
+        G = rng.normal(0, scale, (n, n, skeleton.dof))
+        for side in (0, 1):
+            for limit in (WritheBound(), WritheBound(compliance=compliance), WritheBound(sigma=2.0)):
+                with kernels.use("numpy"):
+                    ref = rows_of(limit, fake_context(skeleton, T, G, side), step)
+                with kernels.use("numba"):
+                    out = rows_of(limit, fake_context(skeleton, T, G, side), step)
+                compare_rows(ref, out, f"WritheBound scale {scale} side {side}")
+
+
+def test_self_pairs_floor_and_support_on_folded_and_sunk_bodies(skeleton):
+    """Self pairs (bounding-sphere prune, exact distance, two-sided Jacobian), the floor's rows and
+    the support rectangle on random bodies folded into themselves and sunk into the floor."""
+    from topowrestle.control.limits import Floor
+
+    rng = np.random.default_rng(13)
+    step = StepBound().vector(skeleton.dof)
+    seen_self, seen_floor = 0, 0
+    for k in range(12):
+        q = skeleton.neutral() + rng.normal(0, 0.9 if k % 2 else 0.3, skeleton.dof)
+        q[:3] = (0.0, 0.0, rng.uniform(0.3, 1.0))
+        q[3] = rng.uniform(-np.pi, np.pi)
+        anchors = rng.normal(0, 0.3, (2, 2, 3))
+        limits = (SelfClearance(), CapsuleClearance(), Floor(), Floor(near=0.5), SupportLimit(anchors))
+        for side in (0, 1):
+            contexts = {}
+            for name in kernels.BACKENDS:
+                with kernels.use(name):
+                    contexts[name] = step_context(skeleton, q, skeleton.placed(0.3, 0.1, 2.0), side)
+            ref_pairs, out_pairs = contexts["numpy"].self_pairs, contexts["numba"].self_pairs
+            np.testing.assert_array_equal(out_pairs.i, ref_pairs.i)
+            np.testing.assert_array_equal(out_pairs.j, ref_pairs.j)
+            close(ref_pairs.clearance, out_pairs.clearance)
+            close(ref_pairs.gradient, out_pairs.gradient)
+            seen_self += len(ref_pairs.i)
+            for limit in limits:
+                with kernels.use("numpy"):
+                    ref = rows_of(limit, contexts["numpy"], step)
+                with kernels.use("numba"):
+                    out = rows_of(limit, contexts["numba"], step)
+                compare_rows(ref, out, f"{type(limit).__name__} pose {k} side {side}")
+                seen_floor += isinstance(limit, Floor) and ref is not None and len(ref) > 0
+    assert seen_self > 20 and seen_floor > 5
+
+
+# ---------------------------------------------------------------- a whole tick
+def test_a_duel_follows_the_same_trajectory_with_either_backend(skeleton):
+    """200 ticks of a yielding rear choke with the defender dragged away (every task and limit of a
+    hold: tangles with their coordinate rows, grips, designed postures, yielding, self-clearance):
+    the compiled path and the reference stay together to rounding (measured ≤ 1e-12 at every tick)."""
+    from topowrestle.control.duel import Duel
+    from topowrestle.control.moves import load_moves
+    from topowrestle.control.simulate import start_configurations
+
+    move = load_moves(skeleton)["rear_choke"]
+    trajectories = []
     for name in ("numpy", "numba"):
         with kernels.use(name):
             duel = Duel(skeleton, *start_configurations(skeleton, move))
             duel.set_roles(0, move)
             duel.set_drag(1, 0, skeleton.end_effectors["right_hand"], 1.0, np.array([0.3, -0.4, 1.2]))
-            for _ in range(40):
+            q = []
+            for _ in range(200):
                 duel.tick()
-            finals.append(np.concatenate([duel.q(0), duel.q(1)]))
-    np.testing.assert_allclose(finals[1], finals[0], atol=1e-9)
+                q.append(np.concatenate([duel.q(0), duel.q(1)]))
+            trajectories.append(np.array(q))
+    np.testing.assert_allclose(trajectories[1], trajectories[0], rtol=0, atol=2e-12)
 
 
 # ---------------------------------------------------------------- the switch

@@ -63,6 +63,31 @@ def warm() -> dict[str, float]:
         timed("capsule distances", capsules)
         timed("T_d and topology coordinates",
               lambda: (desired_writhe_matrix(4, 5, 1.0, (0.1, 0.0), 0.3), topology_coordinates(pair.T[:4, :5])))
+
+        def row_builders() -> None:  # the tasks' and limits' kernels, through the objects that call them
+            from topowrestle.control.limits import (
+                CapsuleClearance,
+                Compliance,
+                Floor,
+                SelfClearance,
+                StepBound,
+                SupportLimit,
+                WritheBound,
+            )
+            from topowrestle.control.tasks import Tangle, WritheTask
+            from topowrestle.topology import TopologyCoordinates
+
+            compliance = Compliance.of(skeleton)
+            step = StepBound().vector(skeleton.dof)
+            tangle = Tangle("right_arm", "neck_head", 0.4, (0.0, 0.0), 0.0)
+            for side in (0, 1):
+                c = StepContext.of(skeleton, pair, side, 1 / 60)
+                WritheTask(tangle, TopologyCoordinates(0.4, (0.0, 0.0), 0.0)).rows(c)
+                for limit in (WritheBound(), WritheBound(compliance=compliance), CapsuleClearance(), SelfClearance(),
+                              Floor(), SupportLimit(a.segments[[0, 1]])):
+                    limit.rows(c, step)
+
+        timed("task and limit rows", row_builders)
     return timings
 
 

@@ -106,18 +106,15 @@ def _coordinates_gradient(T, n1, n2, out):  # pragma: no cover - compiled
 
 @jit
 def writhe_task_rows(G_all, T_flat, index, n1, n2, T_d, element_weight, writhe_weight, coordinate_weight,
-                     goal_writhe, near, target_c1, target_c2, target_d, max_center, max_density):  # pragma: no cover
+                     gate, target_c1, target_c2, target_d, max_center, max_density):  # pragma: no cover - compiled
     """``WritheTask.rows``: A (k + 1 [+ 3], dof), b, weight. ``G_all`` (n_att·n_def, dof) = ∂T/∂q flat,
-    ``index`` (k,) the block's flat indices, ``T_d`` (k,) the desired block, ``near`` the shape gate's
-    width (``WritheTask.shape_gate``)."""
+    ``index`` (k,) the block's flat indices, ``T_d`` (k,) the desired block, ``gate`` the shape gate
+    (``WritheTask.shape_gate``: no coordinate rows at 0)."""
     k = index.shape[0]
     dof = G_all.shape[1]
     T_block = np.empty(k)
-    writhe = 0.0
     for m in range(k):
         T_block[m] = T_flat[index[m]]
-        writhe += T_block[m]
-    gate = min(1.0, max(0.0, 2.0 - abs(goal_writhe - writhe) / near))
     n_rows = k + 1 if gate == 0.0 else k + 4
     A = np.zeros((n_rows, dof))
     b = np.empty(n_rows)

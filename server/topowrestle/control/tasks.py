@@ -105,10 +105,11 @@ class WritheTask(Task):
             target = self.target
             T_d = _desired(n1, n2, float(target.writhe), float(target.center[0]), float(target.center[1]),
                            float(target.density))
-            near = max(type(self).writhe_first * abs(self.tangle.writhe), 0.005)  # as shape_gate
+            # the gate from numpy's own sum, as below, so that a writhe at its edge is gated alike
+            gate = self.shape_gate(self.tangle, float(ctx.T_flat[index].sum()))
             return TaskRows(*writhe_task_rows(
                 ctx.dT_dq_flat, ctx.T_flat, index, n1, n2, T_d.ravel(), float(self.element_weight),
-                float(self.writhe_weight), float(self.coordinate_weight), float(self.tangle.writhe), near,
+                float(self.writhe_weight), float(self.coordinate_weight), gate,
                 float(target.center[0]), float(target.center[1]), float(target.density),
                 float(self.max_center_error), float(self.max_density_error)))
         T_d = desired_writhe_matrix(n1, n2, self.target.writhe, self.target.center, self.target.density)
