@@ -19,11 +19,12 @@ from topowrestle.benchmarks import Row, time_calls
 from topowrestle.body import Skeleton, load_skeleton
 from topowrestle.control.context import BodyState, PairState, StepContext, chain_rule
 from topowrestle.control.duel import Duel
-from topowrestle.control.limits import SupportLimit
+from topowrestle.control.limits import Limit, StepBound, SupportLimit
 from topowrestle.control.moves import Move, load_moves
 from topowrestle.control.qp import DEFAULT_SOLVER, SOLVERS, make_solver
 from topowrestle.control.simulate import start_configurations
 from topowrestle.control.step import build_problem
+from topowrestle.control.tasks import Task
 from topowrestle.topology import desired_writhe_matrix, writhe_matrix_and_gradient
 
 #: The paper's figure (§5): 30 frames/s for two characters on a Pentium IV 3.2 GHz with CPLEX 9.1.
@@ -89,7 +90,8 @@ def _best(fn: Callable[[], object], repeats: int) -> float:
 
 
 def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, dict[str, float]]:
-    """µs per stage of one wrestler's step, per backend, on states sampled from the rear choke.
+    """µs per stage of one wrestler's step, per backend, on states sampled from the rear choke (the
+    attacker's steps and the yielding defender's alike).
 
     One step runs each stage once (FK and Jacobian and GLI once more per halving of the step); a tick
     is two steps."""
@@ -97,25 +99,35 @@ def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, d
     states = []
     for k in range(240):
         duel.tick()
-        if k % 40 == 39:
-            w = duel.wrestlers[duel.attacker]
-            states.append((duel.pair, duel._tasks(duel.attacker), [*duel.limits, SupportLimit(w.foot_anchors)]))
+        if k % 40 == 39:  # both steps: the attacker's (tangles, grips) and the yielding defender's
+            for side, wrestler in ((0, duel.attacker), (1, duel.defender)):
+                limits = [*duel.limits, SupportLimit(duel.wrestlers[wrestler].foot_anchors)]
+                if side == 0:
+                    limits.append(duel._upright())
+                states.append((duel.pair, side, duel._tasks(wrestler), limits))
     dt = duel.dt
+    step = StepBound().vector(skeleton.dof)
     result: dict[str, dict[str, float]] = {}
     for name in kernels.BACKENDS:
         with kernels.use(name):
             rows: dict[str, list[float]] = {}
-            for pair, tasks, limits in states:
-                q = pair.attacker.q
+            for pair, side, tasks, limits in states:
+                q = pair.body(side).q
                 pose = skeleton.pose(q)
-                ctx = StepContext.of(skeleton, pair, 0, dt)
-                ctx.near_pairs  # noqa: B018 — cached, so the assembly below excludes the capsule pass
+                ctx = StepContext.of(skeleton, pair, side, dt)
+                # cached, so the assembly below excludes the capsule passes (timed on their own)
+                ctx.near_pairs  # noqa: B018
+                ctx.self_pairs  # noqa: B018
                 problem = build_problem(ctx, tasks, limits, 0.02)
                 solver = make_solver(DEFAULT_SOLVER)
 
-                def fresh_near(pair: PairState = pair, ctx: StepContext = ctx) -> object:
-                    c = StepContext(skeleton, pair, 0, dt, ctx.dT_dq)
+                def fresh_near(pair: PairState = pair, side: int = side, ctx: StepContext = ctx) -> object:
+                    c = StepContext(skeleton, pair, side, dt, ctx.dT_dq)
                     return c.clearance_jacobian(c.near_pairs)
+
+                def fresh_self(pair: PairState = pair, side: int = side, ctx: StepContext = ctx) -> object:
+                    c = StepContext(skeleton, pair, side, dt, ctx.dT_dq)
+                    return c.clearance_jacobian(c.self_pairs, own=True)
 
                 td_shapes = [skeleton.chain_pair_index(t.attacker_chain, t.defender_chain)[1] for t in move.tangles]
                 stages: dict[str, Callable[[], object]] = {
@@ -123,9 +135,12 @@ def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, d
                     "segment Jacobian": partial(skeleton.segment_jacobian, pose),
                     "GLI + gradient (400 pairs)": partial(writhe_matrix_and_gradient, pair.attacker.segments,
                                                           pair.defender.segments),
-                    "chain rule ∂T/∂q": partial(chain_rule, pair.gradient, pair.attacker.jacobian, 0),
+                    "chain rule ∂T/∂q": partial(chain_rule, pair.gradient, pair.body(side).jacobian, side),
                     "capsules (near pairs + clearance Jacobian)": fresh_near,
+                    "self pairs (+ two-sided Jacobian)": fresh_self,
                     "T_d (per tracked tangle)": partial(_desired_all, td_shapes),
+                    "task rows (every task's rows)": partial(_task_rows, ctx, tasks),
+                    "limit rows (every limit's rows and box)": partial(_limit_rows, ctx, limits, step),
                     "assembly (tasks, limits, stacking; T_d in it)": partial(build_problem, ctx, tasks, limits, 0.02),
                     "solve (DAQP)": partial(solver.solve, problem),
                     "body state (FK + Jacobian + object)": partial(BodyState.of, skeleton, q),
@@ -134,6 +149,15 @@ def stage_breakdown(skeleton: Skeleton, move: Move, repeats: int) -> dict[str, d
                     rows.setdefault(stage, []).append(_best(fn, repeats))
             result[name] = {stage: float(np.median(v)) for stage, v in rows.items()}
     return result
+
+
+def _task_rows(ctx: StepContext, tasks: list[Task]) -> list[object]:
+    ctx.__dict__.pop("_memo", None)  # what a step computes once (``StepContext.memo``) counts every time
+    return [task.rows(ctx) for task in tasks]
+
+
+def _limit_rows(ctx: StepContext, limits: list[Limit], step: np.ndarray) -> list[object]:
+    return [(limit.rows(ctx, step), limit.box(ctx)) for limit in limits]
 
 
 def _desired_all(shapes: list[tuple[int, int]]) -> list[np.ndarray]:

@@ -35,7 +35,9 @@ def chain_rule(gradient: np.ndarray, jacobian: np.ndarray, side: int) -> np.ndar
     if side == 0:
         return gradient[:, :, :2, :].reshape(n1, n2, 6) @ J
     g = gradient[:, :, 2:, :].reshape(n1, n2, 6).transpose(1, 0, 2)  # (n2, n1, 6)
-    return (g @ J).transpose(1, 0, 2)
+    out = np.empty((n1, n2, dof))  # written through its transpose: the result is C-contiguous
+    np.matmul(g, J, out=out.transpose(1, 0, 2))
+    return out
 
 
 #: Capsule pairs closer than this (metres) are "near": they get clearance rows and separation.
