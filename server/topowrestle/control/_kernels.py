@@ -85,13 +85,11 @@ def near_pairs(att, dfn, radii, reach, threshold):  # pragma: no cover - compile
     Returns i (k,), j (k,), clearance (k,), gradient (k, 4, 3) of the distance w.r.t. (a_i, b_i, c_j, d_j).
     """
     n1, n2 = att.shape[0], dfn.shape[0]
-    cap = n1 * n2
-    ii = np.empty(cap, np.int64)
-    jj = np.empty(cap, np.int64)
-    clearance = np.empty(cap)
-    gradient = np.empty((cap, 4, 3))
-    gap = np.empty(3)
-    count = 0
+    # first the bounding-sphere prune into a short candidate list, so that the outputs are sized by
+    # the few candidates, not by all n1·n2 pairs
+    cand_i = np.empty(n1 * n2, np.int64)
+    cand_j = np.empty(n1 * n2, np.int64)
+    cap = 0
     for i in range(n1):
         for j in range(n2):
             sq = 0.0
@@ -100,20 +98,30 @@ def near_pairs(att, dfn, radii, reach, threshold):  # pragma: no cover - compile
                 sq += g * g
             if math.sqrt(sq) - reach[i] - reach[j] >= threshold:
                 continue
-            s, t = _closest(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1], gap)
-            dist = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
-            clear = dist - radii[i] - radii[j]
-            if clear >= threshold:
-                continue
-            scale = max(dist, 1e-12)
-            ii[count], jj[count], clearance[count] = i, j, clear
-            for k in range(3):
-                nk = gap[k] / scale
-                gradient[count, 0, k] = (1.0 - s) * nk
-                gradient[count, 1, k] = s * nk
-                gradient[count, 2, k] = (t - 1.0) * nk
-                gradient[count, 3, k] = -t * nk
-            count += 1
+            cand_i[cap], cand_j[cap] = i, j
+            cap += 1
+    ii = np.empty(cap, np.int64)
+    jj = np.empty(cap, np.int64)
+    clearance = np.empty(cap)
+    gradient = np.empty((cap, 4, 3))
+    gap = np.empty(3)
+    count = 0
+    for c in range(cap):
+        i, j = cand_i[c], cand_j[c]
+        s, t = _closest(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1], gap)
+        dist = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
+        clear = dist - radii[i] - radii[j]
+        if clear >= threshold:
+            continue
+        scale = max(dist, 1e-12)
+        ii[count], jj[count], clearance[count] = i, j, clear
+        for k in range(3):
+            nk = gap[k] / scale
+            gradient[count, 0, k] = (1.0 - s) * nk
+            gradient[count, 1, k] = s * nk
+            gradient[count, 2, k] = (t - 1.0) * nk
+            gradient[count, 3, k] = -t * nk
+        count += 1
     return ii[:count].copy(), jj[:count].copy(), clearance[:count].copy(), gradient[:count].copy()
 
 
