@@ -65,22 +65,25 @@ def _dragging(skeleton: Skeleton, move: Move, solver: str) -> tuple[Callable[[],
 
 def side_by_side(make: Callable[[], Duel], ticks: int, steer: Callable[[Duel], None] | None = None,
                  warmup: int = 5) -> dict[str, np.ndarray]:
-    """Tick times (ms) of the same scenario under each backend, interleaved tick by tick."""
+    """Tick times (ms) of the same scenario under each backend, interleaved tick by tick: wall clock
+    under the backend's name, the thread's CPU time under ``name + " cpu"`` (on a shared machine the
+    wall clock also counts the time the other tenants hold the core; the CPU time is the tick's own)."""
     duels = {}
     for name in kernels.BACKENDS:
         with kernels.use(name):
             duels[name] = make()
-    samples = {name: np.empty(ticks) for name in kernels.BACKENDS}
+    samples = {key: np.empty(ticks) for name in kernels.BACKENDS for key in (name, name + " cpu")}
     for k in range(-warmup, ticks):
         for name, duel in duels.items():
             with kernels.use(name):
                 if steer is not None:
                     steer(duel)
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 duel.tick()
-                elapsed = time.perf_counter() - t0
+                elapsed, cpu = time.perf_counter() - t0, time.thread_time() - c0
             if k >= 0:
                 samples[name][k] = elapsed * 1e3
+                samples[name + " cpu"][k] = cpu * 1e3
     return samples
 
 
@@ -170,9 +173,13 @@ def _summary(label: str, samples: dict[str, np.ndarray]) -> tuple[str, float, fl
     med, p99 = float(np.median(fast)), float(np.percentile(fast, 99))
     ref_med, ref_p99 = float(np.median(ref)), float(np.percentile(ref, 99))
     ratio = ref_med / med
+    cpu, ref_cpu = float(np.median(samples["numba cpu"])), float(np.median(samples["numpy cpu"]))
     print(f"  {label}: compiled median {med:.3f} ms, p99 {p99:.3f} ms | reference median {ref_med:.3f} ms, "
           f"p99 {ref_p99:.3f} ms | speed-up {ratio:.1f}× | {PAPER_FRAME_MS / med:.0f}× faster than the paper's "
           f"33 ms per frame")
+    print(f"    CPU time per tick (the thread's own): compiled median {cpu:.3f} ms, p99 "
+          f"{float(np.percentile(samples['numba cpu'], 99)):.3f} ms | reference median {ref_cpu:.3f} ms | "
+          f"speed-up {ref_cpu / cpu:.1f}×")
     return label, med, p99, ratio
 
 
@@ -192,6 +199,10 @@ def run(quick: bool) -> list[Row]:
                         f"{ratio:.1f}× the reference; targets ≤ {TARGET_MEDIAN_MS} / ≤ {TARGET_P99_MS} ms, "
                         f"≥ {TARGET_SPEEDUP:.0f}×"))
         rows.append(Row(f"full tick, {label}, numpy reference", float(np.median(ref)), float(np.percentile(ref, 99))))
+        for name, what in (("numba", "compiled"), ("numpy", "numpy reference")):
+            cpu = samples[name + " cpu"]
+            rows.append(Row(f"full tick CPU time, {label}, {what}", float(np.median(cpu)),
+                            float(np.percentile(cpu, 99))))
 
     print("  per-stage cost of one step (µs, median over sampled rear-choke states; a tick is two steps):")
     breakdown = stage_breakdown(skeleton, move, 30 if quick else 200)
@@ -206,13 +217,14 @@ def run(quick: bool) -> list[Row]:
             duel = _choke(skeleton, move, name)()
             for _ in range(5):
                 duel.tick()
-            times = np.empty(ticks)
+            times, cpu = np.empty(ticks), np.empty(ticks)
             for k in range(ticks):
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 duel.tick()
-                times[k] = (time.perf_counter() - t0) * 1e3
+                times[k], cpu[k] = (time.perf_counter() - t0) * 1e3, (time.thread_time() - c0) * 1e3
         med, p99 = float(np.median(times)), float(np.percentile(times, 99))
         default = " (default)" if name == DEFAULT_SOLVER else ""
-        print(f"  {name:5s}{default} full tick (rear choke, compiled kernels): median {med:.2f} ms, p99 {p99:.2f} ms")
+        print(f"  {name:5s}{default} full tick (rear choke, compiled kernels): median {med:.2f} ms, p99 {p99:.2f} ms "
+              f"(CPU time median {float(np.median(cpu)):.2f} ms)")
         rows.append(Row(f"full tick, rear choke, {name}{default}, compiled", med, p99))
     return rows
