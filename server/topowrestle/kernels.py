@@ -3,7 +3,8 @@
 The numerical core (``body``, ``topology``, ``control``) keeps every hot function in readable numpy —
 the reference and the tests' oracle — and, beside it, a numba kernel with the same inputs and
 outputs in a private module (``body/_fk_kernels.py``, ``topology/_gli_kernels.py``,
-``topology/_td_kernels.py``, ``control/_kernels.py``). The public functions dispatch on
+``topology/_td_kernels.py``, ``control/_kernels.py``, and the tasks' and limits' row builders in
+``control/_row_kernels.py``). The public functions and the ``rows`` methods dispatch on
 :func:`compiled`; nothing else in the code knows which ran.
 
 Switch

@@ -103,7 +103,7 @@ class Compliance:
         pressed = np.zeros(len(self.weight), bool)  # the pressed segments, contact or writhe
         pressed[self.contacts(ctx).j] = True
         pressed[self.pressed_writhe(ctx) % ctx.T.shape[1]] = True
-        return self.chain_dofs[pressed].any(axis=0)
+        return np.logical_or.reduce(self.chain_dofs[pressed], axis=0)
 
 
 class Limit:
