@@ -27,7 +27,7 @@ from topowrestle.control import (
     take_step,
 )
 from topowrestle.control.geometry import segment_distances
-from topowrestle.control.limits import CapsuleClearance, Floor, JointLimits
+from topowrestle.control.limits import CapsuleClearance, Floor, JointLimits, SelfClearance
 from topowrestle.control.tasks import DragTask, PostureTask
 from topowrestle.topology import writhe_matrix
 
@@ -151,6 +151,29 @@ def test_pruned_writhe_rows_cannot_reach_sigma_within_one_step(skeleton):
     rng = np.random.default_rng(6)
     for x in rng.uniform(-step, step, size=(200, skeleton.dof)):
         assert np.all(np.abs(t[pruned] + G[pruned] @ x) <= limit.sigma)
+
+
+@pytest.mark.parametrize("own", [False, True])
+def test_pruned_clearance_rows_cannot_bind_within_one_step(skeleton, own):
+    """A near capsule pair (of the two bodies, or of the solved body's own) gets no clearance row only
+    when no step within the step box can close its linearised clearance down to the skin."""
+    pair = close_pair(skeleton, seed=8)
+    step = StepBound().vector(skeleton.dof)
+    for side in (0, 1):
+        ctx = StepContext.of(skeleton, pair, side, 1 / 60)
+        limit = SelfClearance() if own else CapsuleClearance()
+        near = ctx.self_pairs if own else ctx.near_pairs
+        J = ctx.clearance_jacobian(near, own)
+        lower = limit.skin - near.clearance
+        pruned = np.abs(J) @ step < -lower
+        rows = limit.rows(ctx, step)
+        kept = 0 if rows is None else len(rows.l)
+        assert kept == np.count_nonzero(~pruned) and len(near.i) > 0
+        if rows is not None:
+            np.testing.assert_array_equal(rows.l, lower[~pruned])
+        rng = np.random.default_rng(9)
+        for x in rng.uniform(-step, step, size=(200, skeleton.dof)):
+            assert np.all(J[pruned] @ x > lower[pruned])
 
 
 def test_every_row_admits_standing_still(skeleton):
