@@ -37,13 +37,13 @@ def both(fn, *args, **kwargs):
     return ref, out
 
 
-def close(ref: np.ndarray, out: np.ndarray) -> None:
+def close(ref: np.ndarray, out: np.ndarray, rtol: float = RTOL) -> None:
     """Equal to ~1e-10 relative to the array's scale (gradients near a touch are large)."""
     ref, out = np.asarray(ref), np.asarray(out)
     assert ref.shape == out.shape
     assert out.dtype == ref.dtype or (ref.dtype.kind == out.dtype.kind == "i")
     scale = max(1.0, float(np.abs(ref).max(initial=0.0)))
-    np.testing.assert_allclose(out, ref, rtol=RTOL, atol=RTOL * scale)
+    np.testing.assert_allclose(out, ref, rtol=rtol, atol=rtol * scale)
 
 
 
@@ -269,7 +269,7 @@ def rows_of(obj, ctx, step):
     return [*(() if r is None else (r.A, r.l, r.u)), *(() if box is None else box)]
 
 
-def compare_rows(ref, out, what):
+def compare_rows(ref, out, what, rtol: float = RTOL):
     assert (ref is None) == (out is None), what
     if ref is None:
         return
@@ -280,7 +280,7 @@ def compare_rows(ref, out, what):
         finite = np.isfinite(a)
         np.testing.assert_array_equal(np.isfinite(b), finite, err_msg=what)
         np.testing.assert_array_equal(b[~finite], a[~finite], err_msg=what)
-        close(a[finite], b[finite])
+        close(a[finite], b[finite], rtol)
 
 
 @pytest.fixture(scope="module")
@@ -316,6 +316,25 @@ def duel_states(skeleton):
     return states
 
 
+def clearance_rtol(obj, ctx) -> float:
+    """The tolerance of a limit's rows: RTOL, or for capsule-clearance rows RTOL / sin of the most
+    nearly parallel near pair's angle. Near-parallel capsules (a standing defender's two shins,
+    sin ∠ ~1e-4) let the closest points slide along the axes, so the two paths' last-bit differences
+    in the inputs grow by ~1/sin in the gradient (measured 9e-9 on shin × shin, sin ∠ = 1.6e-4)."""
+    if isinstance(obj, SelfClearance):
+        near, segments = ctx.self_pairs, (ctx.me.segments, ctx.me.segments)
+    elif isinstance(obj, CapsuleClearance):  # (attacker × defender pairs, whoever is solved)
+        near, segments = ctx.near_pairs, (ctx.pair.attacker.segments, ctx.pair.defender.segments)
+    else:
+        return RTOL
+    if not len(near.i):
+        return RTOL
+    a = segments[0][near.i, 1] - segments[0][near.i, 0]
+    b = segments[1][near.j, 1] - segments[1][near.j, 0]
+    sin = np.linalg.norm(np.cross(a, b), axis=1) / np.linalg.norm(a, axis=1) / np.linalg.norm(b, axis=1)
+    return RTOL / max(float(sin.min()), 1e-6)
+
+
 def test_task_and_limit_rows_match_reference_on_duel_states(skeleton, duel_states):
     """Every task's and limit's rows, and the assembled QP, with the compiled row builders
     (``control/_row_kernels.py``) against the numpy reference, on states of real duels."""
@@ -331,7 +350,7 @@ def test_task_and_limit_rows_match_reference_on_duel_states(skeleton, duel_state
                 ref = rows_of(obj, contexts["numpy"], step)
             with kernels.use("numba"):
                 out = rows_of(obj, contexts["numba"], step)
-            compare_rows(ref, out, f"{type(obj).__name__} (side {side})")
+            compare_rows(ref, out, f"{type(obj).__name__} (side {side})", clearance_rtol(obj, contexts["numpy"]))
             label = type(obj).__name__
             if isinstance(obj, WritheTask) and ref is not None:
                 block, _ = skeleton.chain_pair_index(obj.tangle.attacker_chain, obj.tangle.defender_chain)
@@ -344,7 +363,8 @@ def test_task_and_limit_rows_match_reference_on_duel_states(skeleton, duel_state
                 problems.append(build_problem(contexts[name], tasks, limits, 0.02))
         ref_p, out_p = problems
         compare_rows([ref_p.P, ref_p.q, ref_p.A, ref_p.l, ref_p.u, ref_p.lb, ref_p.ub],
-                     [out_p.P, out_p.q, out_p.A, out_p.l, out_p.u, out_p.lb, out_p.ub], f"problem (side {side})")
+                     [out_p.P, out_p.q, out_p.A, out_p.l, out_p.u, out_p.lb, out_p.ub], f"problem (side {side})",
+                     max(clearance_rtol(limit, contexts["numpy"]) for limit in limits))
         assert ref_p.row_groups == out_p.row_groups
     # every compiled builder was exercised with rows to compare
     for label in ("WritheTask", "WritheTask with coordinate rows", "YieldTask", "WritheBound", "CapsuleClearance",
