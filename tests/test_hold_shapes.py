@@ -15,7 +15,7 @@ from topowrestle.control.simulate import idle_hold, last_frames
 #: Moves whose hold does not look like its name yet (their checks fail; issue 14 re-authors them). The
 #: test of a move here is skipped with this reason, never expected to fail: remove a move once it passes.
 NOT_YET_REAUTHORED = {
-    "arm_drag", "double_underhook", "front_headlock", "full_nelson", "half_nelson",
+    "arm_drag", "double_underhook", "full_nelson", "half_nelson",
     "hammerlock", "rear_choke", "rear_headlock", "side_waist_lock",
 }
 MOVE_NAMES = sorted(p.stem for p in MOVES_DIR.glob("*.json"))
