@@ -12,11 +12,6 @@ from topowrestle.control.moves import MOVES_DIR
 from topowrestle.control.shapes import check_shape_frames
 from topowrestle.control.simulate import idle_hold, last_frames
 
-#: Moves whose hold does not look like its name yet (their checks fail; issue 14 re-authors them). The
-#: test of a move here is skipped with this reason, never expected to fail: remove a move once it passes.
-NOT_YET_REAUTHORED = {
-    "front_headlock", "side_headlock",
-}
 MOVE_NAMES = sorted(p.stem for p in MOVES_DIR.glob("*.json"))
 
 
@@ -24,8 +19,6 @@ MOVE_NAMES = sorted(p.stem for p in MOVES_DIR.glob("*.json"))
 @pytest.mark.slow
 @pytest.mark.parametrize("name", MOVE_NAMES)
 def test_the_hold_looks_like_its_name(skeleton, moves, name):
-    if name in NOT_YET_REAUTHORED:
-        pytest.skip(f"{name} is not yet re-authored from a designed posture (NOT_YET_REAUTHORED)")
     move = moves[name]
     assert move.shape, f"{name} has no shape checks"
     results = check_shape_frames(skeleton, move, last_frames(idle_hold(skeleton, move, 600)))
