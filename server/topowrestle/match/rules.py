@@ -5,10 +5,10 @@
   round. One threshold: a tick below it restarts the timer, so every tick timed shows ≥ ``lock_progress``.
 * **Escape**: an attack under way (its peak progress reached ``engaged_progress``) falls back below
   ``escape_progress`` — the bodies are untangled again — or one of its tangles, once made that far, is
-  undone below ``escape_progress`` (the part of the hold the defender slipped out of); an attack whose progress has not risen (by
-  ``stall_progress_step``) for ``attack_stall_s`` while short of the designed state is escaped too (the
-  defender holds it off: a stalemate would otherwise last to the end of the round). An escape ends
-  the attack; the round goes on.
+  undone below ``escape_progress`` (the part of the hold the defender slipped out of); an attack
+  whose progress has not risen (by ``stall_progress_step``) for ``attack_stall_s`` while short of the
+  designed state is escaped too (the defender holds it off: a stalemate would otherwise last to the
+  end of the round). An escape ends the attack; the round goes on.
   These rules are the only judge: the ``Duel`` measures progress and never ends an attack itself, so
   every threshold here is a ``Settings`` value (``--set escape_progress=0.05`` moves the escape point).
 * **Round**: ends with a lock (one point to the attacker) or when ``round_s`` runs out (no point).
