@@ -51,6 +51,20 @@ def _closest(a, b, c, d, out_gap):  # pragma: no cover - compiled
     return s, t
 
 
+
+@jit
+def pair_gradient(gap, dist, s, t, out):  # pragma: no cover - compiled
+    """∇ of a segment pair's distance with respect to its four endpoints (a, b, c, d), written to
+    ``out`` (4, 3): the unit gap n = gap / dist shared by the closest points a + s(b − a) and
+    c + t(d − c) in those proportions (as ``geometry.segment_distance_rows``)."""
+    scale = max(dist, 1e-12)
+    for k in range(3):
+        nk = gap[k] / scale
+        out[0, k] = (1.0 - s) * nk
+        out[1, k] = s * nk
+        out[2, k] = (t - 1.0) * nk
+        out[3, k] = -t * nk
+
 @jit
 def segment_distance_rows(a, b, c, d):  # pragma: no cover - compiled
     """(k, 3) endpoints each → distance (k,), s (k,), t (k,), normal (k, 3), gradient (k, 4, 3)."""
@@ -64,15 +78,11 @@ def segment_distance_rows(a, b, c, d):  # pragma: no cover - compiled
     for m in range(n):
         s, t = _closest(a[m], b[m], c[m], d[m], gap)
         dist = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
-        scale = max(dist, 1e-12)
         distance[m], s_out[m], t_out[m] = dist, s, t
+        pair_gradient(gap, dist, s, t, gradient[m])
+        scale = max(dist, 1e-12)
         for k in range(3):
-            nk = gap[k] / scale
-            normal[m, k] = nk
-            gradient[m, 0, k] = (1.0 - s) * nk
-            gradient[m, 1, k] = s * nk
-            gradient[m, 2, k] = (t - 1.0) * nk
-            gradient[m, 3, k] = -t * nk
+            normal[m, k] = gap[k] / scale
     return distance, s_out, t_out, normal, gradient
 
 
@@ -113,14 +123,8 @@ def near_pairs(att, dfn, radii, reach, threshold):  # pragma: no cover - compile
         clear = dist - radii[i] - radii[j]
         if clear >= threshold:
             continue
-        scale = max(dist, 1e-12)
         ii[count], jj[count], clearance[count] = i, j, clear
-        for k in range(3):
-            nk = gap[k] / scale
-            gradient[count, 0, k] = (1.0 - s) * nk
-            gradient[count, 1, k] = s * nk
-            gradient[count, 2, k] = (t - 1.0) * nk
-            gradient[count, 3, k] = -t * nk
+        pair_gradient(gap, dist, s, t, gradient[count])
         count += 1
     return ii[:count].copy(), jj[:count].copy(), clearance[:count].copy(), gradient[:count].copy()
 

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from topowrestle.control._kernels import _closest
+from topowrestle.control._kernels import _closest, pair_gradient
 from topowrestle.kernels import jit
 
 # As topology.coordinates: MASS_EPS, SPREAD_EPS, ISOTROPY_EPS.
@@ -218,14 +218,8 @@ def self_pairs(seg, pair_i, pair_j, radii, reach, threshold):  # pragma: no cove
         clear = dist - radii[i] - radii[j]
         if not clear < threshold:
             continue
-        scale = max(dist, 1e-12)
         ii[count], jj[count], clearance[count] = i, j, clear
-        for k in range(3):
-            nk = gap[k] / scale
-            gradient[count, 0, k] = (1.0 - s) * nk
-            gradient[count, 1, k] = s * nk
-            gradient[count, 2, k] = (t - 1.0) * nk
-            gradient[count, 3, k] = -t * nk
+        pair_gradient(gap, dist, s, t, gradient[count])
         count += 1
     return ii[:count].copy(), jj[:count].copy(), clearance[:count].copy(), gradient[:count].copy()
 
