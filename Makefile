@@ -39,9 +39,12 @@ $(KERNEL_STAMP): $(PY_STAMP) server/topowrestle/kernels.py server/topowrestle/wa
 	@touch $@
 
 # The FSM is built from the designed moves and the skeleton (deterministic, ~15 s on two cores).
+# A fresh clone's file times are arbitrary: the committed FSM is kept when its recorded source hashes
+# match the files (`fsm check`), and rebuilt only when they do not.
 shared/fsm.json: shared/skeleton.json $(wildcard shared/moves/*.json) | $(PY_STAMP) $(KERNEL_STAMP)
-	@echo ">> building the wrestling FSM (shared/fsm.json) from shared/moves"
-	@$(BIN)/topowrestle fsm build
+	@if $(BIN)/topowrestle fsm check >/dev/null 2>&1; then touch $@; else \
+		echo ">> building the wrestling FSM (shared/fsm.json) from shared/moves"; \
+		$(BIN)/topowrestle fsm build; fi
 
 # The web client: npm ci installs exactly package-lock.json's versions (redone only when the package
 # files change); Vite rebuilds client_web/dist, which the server serves, when a source changed.
