@@ -110,6 +110,16 @@ def near_pairs(att, dfn, radii, reach, threshold):  # pragma: no cover - compile
                 continue
             cand_i[cap], cand_j[cap] = i, j
             cap += 1
+    return exact_pairs(att, dfn, cand_i[:cap], cand_j[:cap], radii, threshold)
+
+
+@jit
+def exact_pairs(first, second, cand_i, cand_j, radii, threshold):  # pragma: no cover - compiled
+    """Of the candidate pairs (segment cand_i[c] of ``first``, segment cand_j[c] of ``second``; both
+    (n, 2, 3), the same array for a body's own pairs), those whose capsule clearance is below
+    ``threshold`` m, by the exact distance: i, j, clearance (k,), gradient (k, 4, 3) of the distance
+    w.r.t. (a_i, b_i, c_j, d_j)."""
+    cap = cand_i.shape[0]
     ii = np.empty(cap, np.int64)
     jj = np.empty(cap, np.int64)
     clearance = np.empty(cap)
@@ -118,10 +128,10 @@ def near_pairs(att, dfn, radii, reach, threshold):  # pragma: no cover - compile
     count = 0
     for c in range(cap):
         i, j = cand_i[c], cand_j[c]
-        s, t = _closest(att[i, 0], att[i, 1], dfn[j, 0], dfn[j, 1], gap)
+        s, t = _closest(first[i, 0], first[i, 1], second[j, 0], second[j, 1], gap)
         dist = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
         clear = dist - radii[i] - radii[j]
-        if clear >= threshold:
+        if not clear < threshold:
             continue
         ii[count], jj[count], clearance[count] = i, j, clear
         pair_gradient(gap, dist, s, t, gradient[count])

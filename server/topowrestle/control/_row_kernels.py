@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from topowrestle.control._kernels import _closest, pair_gradient
+from topowrestle.control._kernels import exact_pairs
 from topowrestle.kernels import jit
 
 # As topology.coordinates: MASS_EPS, SPREAD_EPS, ISOTROPY_EPS.
@@ -198,30 +198,15 @@ def self_pairs(seg, pair_i, pair_j, radii, reach, threshold):  # pragma: no cove
     """``StepContext.self_pairs``: of the candidate pairs (pair_i, pair_j) of one body's segments
     ``seg`` (n, 2, 3), those whose capsule clearance is below ``threshold`` m (bounding-sphere prune,
     then the exact distance). Returns i, j, clearance (k,), gradient (k, 4, 3)."""
-    cap = pair_i.shape[0]
-    ii = np.empty(cap, np.int64)
-    jj = np.empty(cap, np.int64)
-    clearance = np.empty(cap)
-    gradient = np.empty((cap, 4, 3))
-    gap = np.empty(3)
-    count = 0
-    for p in range(cap):
+    keep = np.empty(pair_i.shape[0], np.bool_)
+    for p in range(pair_i.shape[0]):  # the bounding-sphere prune
         i, j = pair_i[p], pair_j[p]
         sq = 0.0
         for k in range(3):
             g = ((seg[i, 0, k] + seg[i, 1, k]) - (seg[j, 0, k] + seg[j, 1, k])) * 0.5
             sq += g * g
-        if not math.sqrt(sq) - reach[i] - reach[j] < threshold:
-            continue
-        s, t = _closest(seg[i, 0], seg[i, 1], seg[j, 0], seg[j, 1], gap)
-        dist = math.sqrt(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2])
-        clear = dist - radii[i] - radii[j]
-        if not clear < threshold:
-            continue
-        ii[count], jj[count], clearance[count] = i, j, clear
-        pair_gradient(gap, dist, s, t, gradient[count])
-        count += 1
-    return ii[:count].copy(), jj[:count].copy(), clearance[:count].copy(), gradient[:count].copy()
+        keep[p] = math.sqrt(sq) - reach[i] - reach[j] < threshold
+    return exact_pairs(seg, seg, pair_i[keep], pair_j[keep], radii, threshold)
 
 
 @jit

@@ -78,6 +78,7 @@ class _Position:
     f: float
     nearest: int
     made: float
+    formation: np.ndarray  # (K,) each of the move's tangles' formation (``Fsm._formation``)
 
 
 @dataclass(frozen=True)
@@ -239,9 +240,9 @@ class Fsm:
         L = self.tangle_list(T_ab)
         location = self._locate(L, rel)
         pos = self._position(name, L, T_ab)
-        return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], self._progress(pos),
-                     self._next(name, pos, T_ab), self._switches(name, pos), tuple(self.counters(location.node)),
-                     tuple(float(f) for f in self._formation(name, T_ab)))
+        return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], pos.made,
+                     self._next(name, pos), self._switches(name, pos), tuple(self.counters(location.node)),
+                     tuple(float(f) for f in pos.formation))
 
     def attacks(self, node: str | None) -> list[str]:
         """Moves A may launch as the attacker from ``node`` ([] for None)."""
@@ -287,13 +288,13 @@ class Fsm:
             self.move(name)  # raises FsmError
         path = self._paths[name]
         nearest = int(np.abs(path.lists - L).max(axis=1).argmin())
-        if path.to_goal[nearest] == 0:  # at the designed state
-            return _Position(path, nearest, None, (), 1.0, nearest, 1.0)
         x = self._formation(name, T_ab)
+        if path.to_goal[nearest] == 0:  # at the designed state
+            return _Position(path, nearest, None, (), 1.0, nearest, 1.0, x)
         made = float(x.mean()) if x.size else 0.0
         forming = np.flatnonzero(path.edge_norm2 > 1e-9)
         if not forming.size:  # a lone node, or no edge forms a tangle: track the whole move
-            return _Position(path, nearest, None, (), made, nearest, made)
+            return _Position(path, nearest, None, (), made, nearest, made, x)
         start, vector = path.edge_start[forming], path.edge_vector[forming]
         offsets = x - path.formed[start]                                                # (E, K)
         f = np.clip(np.einsum("ek,ek->e", offsets, vector) / path.edge_norm2[forming], 0.0, 1.0)
@@ -305,14 +306,10 @@ class Fsm:
         e = int(forming[tied[np.argmax(along[tied])]])
         i, j, fe = int(path.edge_start[e]), int(path.edge_end[e]), float(f[forming == e][0])
         if path.to_goal[j] == 0 and fe >= 1.0:  # on the designed state itself
-            return _Position(path, j, None, (), 1.0, nearest, 1.0)
-        return _Position(path, i, j, path.edge_targets[e], fe, nearest, made)
+            return _Position(path, j, None, (), 1.0, nearest, 1.0, x)
+        return _Position(path, i, j, path.edge_targets[e], fe, nearest, made, x)
 
-    @staticmethod
-    def _progress(pos: _Position) -> float:
-        return pos.made
-
-    def _next(self, name: str, pos: _Position, T_ab: np.ndarray) -> tuple[Tangle, ...]:
+    def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
         """The next edge's targets, plus every tangle of the move already half formed in T_ab: an attack
         never lets go of what it holds. Without that the tracked set flipped between an edge's targets
         and the previous edge's as the position wavered near a state, and the half-made tangle unwound
@@ -320,8 +317,7 @@ class Fsm:
         move = self._moves[name]
         if pos.j is None:
             return move.tangles
-        formed = self._formation(name, T_ab)
-        keep = set(pos.targets) | {k for k in range(len(move.tangles)) if formed[k] >= FORMED}
+        keep = set(pos.targets) | {k for k in range(len(move.tangles)) if pos.formation[k] >= FORMED}
         return tuple(move.tangles[k] for k in sorted(keep))
 
     def _secured(self, pos: _Position) -> Node:
@@ -338,12 +334,12 @@ class Fsm:
     def progress(self, name: str, T_ab: np.ndarray) -> float:
         """0..1 from the untangled state to ``name``'s designed state: how much of the hold is made (the
         mean formation of its tangles, see ``_position``)."""
-        return self._progress(self._position(name, self.tangle_list(T_ab), T_ab))
+        return self._position(name, self.tangle_list(T_ab), T_ab).made
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
         """What the attacker should track now: the next edge's targets (the move's tangles of the state
         the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        return self._next(name, self._position(name, self.tangle_list(T_ab), T_ab), T_ab)
+        return self._next(name, self._position(name, self.tangle_list(T_ab), T_ab))
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
