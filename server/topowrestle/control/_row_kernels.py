@@ -23,6 +23,7 @@ import numpy as np
 
 from topowrestle.control._kernels import exact_pairs
 from topowrestle.kernels import jit
+from topowrestle.topology._td_kernels import mass_centre
 
 # As topology.coordinates: MASS_EPS, SPREAD_EPS, ISOTROPY_EPS.
 _MASS_EPS = 1e-12
@@ -50,14 +51,7 @@ def _coordinates_gradient(T, n1, n2, out):  # pragma: no cover - compiled
         mass += rows[i]
     if mass <= _MASS_EPS:
         return 0.0, 0.0, 0.0, 0.0
-    v_bar = 0.0
-    for i in range(n1):
-        v_bar += rows[i] * ((i + 0.5) / n1)
-    u_bar = 0.0
-    for j in range(n2):
-        u_bar += cols[j] * ((j + 0.5) / n2)
-    v_bar /= mass
-    u_bar /= mass
+    v_bar, u_bar = mass_centre(rows, cols, mass)
     dv = np.empty(n1)
     du = np.empty(n2)
     for i in range(n1):

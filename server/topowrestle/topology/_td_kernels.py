@@ -58,6 +58,20 @@ def desired(n1, n2, w, c1, c2, d, points_per_row):  # pragma: no cover - compile
 
 
 @jit
+def mass_centre(rows, cols, mass):  # pragma: no cover - compiled
+    """(v̄, ū): the mass centre on the unit square of a block whose row sums of |T| are ``rows``
+    (n1,) and column sums ``cols`` (n2,), total ``mass`` > 0; cell centres (i + ½)/n."""
+    n1, n2 = rows.shape[0], cols.shape[0]
+    v_bar = 0.0
+    for i in range(n1):
+        v_bar += rows[i] * ((i + 0.5) / n1)
+    u_bar = 0.0
+    for j in range(n2):
+        u_bar += cols[j] * ((j + 0.5) / n2)
+    return v_bar / mass, u_bar / mass
+
+
+@jit
 def moments(T):  # pragma: no cover - compiled
     """Sums of ``topology_coordinates`` for T (n1, n2): writhe ΣT, mass Σ|T|, the mass centres
     v̄, ū (unit square) and the central second moments μuu, μvv, μuv, each normalised by the mass
@@ -78,14 +92,7 @@ def moments(T):  # pragma: no cover - compiled
         mass += rows[i]
     if mass <= 0.0:
         return writhe, mass, 0.0, 0.0, 0.0, 0.0, 0.0
-    v_bar = 0.0
-    for i in range(n1):
-        v_bar += rows[i] * ((i + 0.5) / n1)
-    u_bar = 0.0
-    for j in range(n2):
-        u_bar += cols[j] * ((j + 0.5) / n2)
-    v_bar /= mass
-    u_bar /= mass
+    v_bar, u_bar = mass_centre(rows, cols, mass)
     mu_uu = mu_vv = mu_uv = 0.0
     for j in range(n2):
         du = (j + 0.5) / n2 - u_bar
