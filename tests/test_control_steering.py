@@ -74,11 +74,14 @@ STEER_TICKS = 420
 #: Three moves, three chain-pair kinds: arm × torso (4 × 2), arm × neck+head (4 × 2), arm × arm (4 × 4).
 #: Steering is the controller's property, so these are moves made of tangles with typed goals only
 #: (``tests/data/topology_moves``: the library's moves before they were drawn from designed postures), no
-#: designed posture pulling the body toward a shape of its own and no grips — against the paper's rigid
-#: defender, so what is measured is the attacker's steering alone. (A yielding defender's own step
-#: respreads the thin 4 × 2 blocks: the rear bear hug's left arm × torso reached d = 0.16 against 0.49,
-#: with the block's elements within 0.01 of the rigid run's; docs/control.md, "A yielding defender".)
+#: designed posture pulling the body toward a shape of its own and no grips. Against the yielding
+#: defender (the game's default) and against the paper's rigid one, each with its documented range
+#: (``reach.reachable_range``; docs/control.md, "Steering center and density"). Against the yielding
+#: defender the attacker presses nothing of a tangle's defender chain while it steers that tangle's
+#: shape (``Duel._update_pressing``): before, the defender's give-way respread the block every tick
+#: (the rear bear hug's left arm × torso reached d = 0.07 against a goal of 0.30).
 TOPOLOGY_MOVES = Path(__file__).parent / "data" / "topology_moves"
+DEFENDERS = [pytest.param(True, id="yielding"), pytest.param(False, id="rigid")]
 
 
 @pytest.fixture(scope="module")
@@ -88,18 +91,19 @@ def topology_moves(skeleton):
 STEERED_MOVES = ("rear_bear_hug", "front_headlock", "side_headlock")
 
 
+@pytest.mark.parametrize("yielding", DEFENDERS)
 @pytest.mark.parametrize("move_name", STEERED_MOVES)
-def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton, topology_moves, move_name):
+def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton, topology_moves, move_name, yielding):
     move = topology_moves[move_name]
     rng = np.random.default_rng(len(move_name))
     for _ in range(2):
         goals = []
         for t in move.tangles:
-            lo, hi = reachable_range(t)  # the documented range of this chain pair
+            lo, hi = reachable_range(t, yielding)  # the documented range of this chain pair
             c = (float(rng.uniform(lo[0], hi[0])), float(rng.uniform(lo[1], hi[1])))
             goals.append((c, float(rng.uniform(lo[2], hi[2]))))
         varied = with_goals(move, goals)
-        result = run_scenario(skeleton, varied, [], STEER_TICKS, yielding=False)
+        result = run_scenario(skeleton, varied, [], STEER_TICKS, yielding=yielding)
         sound(result)
         for tangle in varied.tangles:
             got = result.coordinates[tangle_label(tangle)]
@@ -109,17 +113,18 @@ def test_center_and_density_goals_over_the_reachable_range_are_reached(skeleton,
             assert abs(got["density"] - tangle.density) <= 0.15, f"{label}: {got}"
 
 
-def test_far_apart_goals_give_far_apart_reached_values(skeleton, topology_moves):
+@pytest.mark.parametrize("yielding", DEFENDERS)
+def test_far_apart_goals_give_far_apart_reached_values(skeleton, topology_moves, yielding):
     """The two ends of the documented range, both tangles at once: the reached values differ by most of
     the goals' difference (they were ≤ 0.02 apart when the targets started from the measured values)."""
     for move_name, k in (("rear_bear_hug", 0), ("front_headlock", 1)):
         move = topology_moves[move_name]
-        lo, hi = reachable_range(move.tangles[k])
+        lo, hi = reachable_range(move.tangles[k], yielding)
         ends = []
         for end in (lo, hi):
             goals = [((end[0], end[1]), end[2]) if i == k else (t.center, t.density)
                      for i, t in enumerate(move.tangles)]
-            result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS, yielding=False)
+            result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS, yielding=yielding)
             sound(result)
             ends.append(result.coordinates[tangle_label(move.tangles[k])])
         low, high = ends
@@ -134,7 +139,7 @@ def test_a_goal_outside_the_reachable_range_costs_its_shape_never_the_writhe(ske
     lo, _ = reachable_range(move.tangles[0])
     goals = [((-0.15, -0.15), -0.4), (move.tangles[1].center, move.tangles[1].density)]
     assert lo[0] > -0.15
-    result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS, yielding=False)
+    result = run_scenario(skeleton, with_goals(move, goals), [], STEER_TICKS)  # the yielding defender
     sound(result)
     for tangle in move.tangles:
         assert abs(result.coordinates[tangle_label(tangle)]["writhe"] - tangle.writhe) <= 0.1

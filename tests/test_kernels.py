@@ -426,7 +426,9 @@ def test_writhe_bound_rows_random_and_beyond_sigma(skeleton):
         T[0, :3] = [0.2, -0.2, 0.5]  # on σ and beyond it (relaxed to |T|)
         G = rng.normal(0, scale, (n, n, skeleton.dof))
         for side in (0, 1):
-            for limit in (WritheBound(), WritheBound(compliance=compliance), WritheBound(sigma=2.0)):
+            pressing = rng.uniform(0.0, 1.0, (n, n))  # per pair (``Duel._update_pressing``)
+            for limit in (WritheBound(), WritheBound(compliance=compliance), WritheBound(sigma=2.0),
+                          WritheBound(compliance=compliance, pressing=pressing)):
                 with kernels.use("numpy"):
                     ref = rows_of(limit, fake_context(skeleton, T, G, side), step)
                 with kernels.use("numba"):

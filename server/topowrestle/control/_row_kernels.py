@@ -7,7 +7,7 @@ the readable version, the ``TOPOWRESTLE_KERNELS=numpy`` path and the tests' orac
 * ``writhe_task_rows`` — ``WritheTask.rows``: the block's element rows G, the total-writhe row and
   (when gated in) the three coordinate rows, with the analytic ∂(c1, c2, d)/∂T of
   ``topology_coordinates_and_gradient`` inlined (``_coordinates_gradient``);
-* ``writhe_bound_rows`` — ``WritheBound.rows``: the pruning |T_ij| + Σ_k |G_ijk| Δ_k ≥ σ_j and the rows;
+* ``writhe_bound_rows`` — ``WritheBound.rows``: the pruning |T_ij| + Σ_k |G_ijk| Δ_k ≥ σ_ij and the rows;
 * ``self_pairs`` and ``own_clearance_jacobian`` — ``StepContext.self_pairs`` and the two-sided
   ``clearance_jacobian``;
 * ``floor_rows`` — ``Floor.rows``; ``support_rows`` — ``SupportLimit.rows``.
@@ -159,19 +159,18 @@ def writhe_task_rows(G_all, T_flat, index, n1, n2, T_d, element_weight, writhe_w
 
 
 @jit
-def writhe_bound_rows(G, t, step, sigma_columns):  # pragma: no cover - compiled
-    """``WritheBound.rows``: the pairs that can reach their bound, |t_p| + Σ_k |G_pk| step_k ≥ σ, σ of
-    the pair's column (``sigma_columns`` (n_def,), pair p = i·n_def + j), and their rows (A, l, u)
-    with the bound relaxed to |t_p| beyond it. ``G`` (n_pairs, dof), ``t`` (n_pairs,)."""
+def writhe_bound_rows(G, t, step, sigma_pairs):  # pragma: no cover - compiled
+    """``WritheBound.rows``: the pairs that can reach their bound, |t_p| + Σ_k |G_pk| step_k ≥ σ_p
+    (``sigma_pairs`` (n_pairs,), pair p = i·n_def + j), and their rows (A, l, u) with the bound relaxed
+    to |t_p| beyond it. ``G`` (n_pairs, dof), ``t`` (n_pairs,)."""
     n, dof = G.shape
-    n_def = sigma_columns.shape[0]
     active = np.empty(n, np.int64)
     count = 0
     for p in range(n):
         reach = 0.0
         for c in range(dof):
             reach += abs(G[p, c]) * step[c]
-        if abs(t[p]) + reach >= sigma_columns[p % n_def]:
+        if abs(t[p]) + reach >= sigma_pairs[p]:
             active[count] = p
             count += 1
     A = np.empty((count, dof))
@@ -181,7 +180,7 @@ def writhe_bound_rows(G, t, step, sigma_columns):  # pragma: no cover - compiled
         p = active[r]
         for c in range(dof):
             A[r, c] = G[p, c]
-        bound = max(sigma_columns[p % n_def], abs(t[p]))
+        bound = max(sigma_pairs[p], abs(t[p]))
         lower[r] = -bound - t[p]
         upper[r] = bound - t[p]
     return A, lower, upper

@@ -186,9 +186,15 @@ class Duel:
         #: and trunk a little, its own step gives way. None (``yielding=False``): a rigid defender, the
         #: paper's eq. 15–18 alone.
         self.compliance: Compliance | None = Compliance.of(skeleton) if yielding else None
+        #: (n_segments, n_segments) 0..1 per attacker × defender segment pair: how much of the compliance's
+        #: press and σ margins the pair may use in the attacker's step (``_update_pressing``, each tick;
+        #: the two limits below read it, in place).
+        self.pressing = np.ones((skeleton.n_segments, skeleton.n_segments))
         #: Limits shared by both wrestlers; each step adds its wrestler's own ``SupportLimit``.
-        self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
-                                    CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
+        self.limits: list[Limit] = [StepBound(), JointLimits(),
+                                    WritheBound(compliance=self.compliance, pressing=self.pressing),
+                                    CapsuleClearance(compliance=self.compliance, pressing=self.pressing),
+                                    SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
         index = {name: k for k, name in enumerate(skeleton.dof_names)}
         self._flex_dofs = (index["root_pitch"], index["lumbar_flex"], index["thorax_flex"])
@@ -511,9 +517,48 @@ class Duel:
         planar step ``step_xy`` (m) and turn ``turn`` (rad) about it."""
         w.foot_anchors[..., :2] = _turned(w.foot_anchors[..., :2], body.q[:2], turn) + step_xy
 
+    def _update_pressing(self) -> None:
+        """Set ``pressing`` for this tick's attacker step: nothing presses the defender chain of a tangle
+        whose center and density are being steered, except the limb of a tangle on that chain that is
+        still being made (``docs/control.md``, "A yielding defender").
+
+        Each tracked tangle's "making" is 1 − ``WritheTask.shape_gate``: 1 while its writhe is being wound
+        up, 0 once it is near its goal, when its shape rows are on. Pairs onto a tangle's defender chain
+        get at most its making (from any attacker segment: a rear bear hug's chest pressing the back
+        respread the arm × torso blocks as much as an arm did); then each tangle's own block (its
+        attacker chain × its defender chain) at least its making, so a second arm still winding onto a
+        neck the first arm already shapes may press it (a nelson lifts the arms that way: without it
+        they rose to 45° instead of 97°). Every other pair 1: a limb goes on pressing the defender's
+        other parts. A move with a designed posture or grips presses as before (all 1): its held
+        defender posture sets its shape and its grips and posture pull finish the hold by pressing
+        (gated, the front headlock's forearm stayed 8.5 cm from the throat, the hammerlock wrist grip
+        2.8 cm open); so does an attack in IK mode.
+
+        Why: pressing is free in the attacker's QP (a bound, not a cost), so the shape rows leaned on it
+        and the defender's give-way moved the pressed chain out along the contact normal every tick,
+        respreading the very block being shaped (side headlock, right arm × neck at a density goal of
+        −0.45: the defender's steps changed the density by 0.06 a tick, +0.01 on average against the
+        attacker's −0.008; it settled at −0.07)."""
+        pressing = self.pressing
+        pressing.fill(1.0)
+        w = self.wrestlers[self.attacker]
+        move = self.move
+        if self.compliance is None or move is None or move.designed_posture is not None or move.grips or w.ik_mode:
+            return
+        chains = self.skeleton.chains
+        making = [(tangle, 1.0 - WritheTask.shape_gate(tangle, measured.writhe))
+                  for tangle, measured in self.tangle_coordinates()]
+        for tangle, value in making:
+            columns = chains[tangle.defender_chain]
+            pressing[:, columns] = np.minimum(pressing[:, columns], value)
+        for tangle, value in making:  # a tangle being made presses its own chain, shaped tangles or not
+            block = np.ix_(chains[tangle.attacker_chain], chains[tangle.defender_chain])
+            pressing[block] = np.maximum(pressing[block], value)
+
     def tick(self) -> TickReport:
         """Advance one tick: attacker step, then defender step with the attacker's new pose."""
         started = time.perf_counter()
+        self._update_pressing()
         reports = []
         for side, wrestler in ((0, self.attacker), (1, self.defender)):
             limits = [*self.limits, SupportLimit(self.wrestlers[wrestler].foot_anchors)]

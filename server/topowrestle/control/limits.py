@@ -188,29 +188,41 @@ class WritheBound(Limit):
     so pairs with |T_ij| + Σ_k |G_ijk| Δ_k < σ cannot reach the bound this step and get no row.
     A pair already beyond σ (|T_ij| > σ, e.g. after a drag) is relaxed to its current value: it may
     untangle but not tangle further, and the QP stays feasible. With ``compliance`` the attacker's
-    step may push pairs of a yielding defender segment j to σ + ``compliance.sigma[j]``.
+    step may push pairs of attacker segment i and yielding defender segment j to
+    σ + ``pressing[i, j]``·``compliance.sigma[j]`` (``pressing`` None: 1 for every pair).
     """
 
     sigma: float = 0.2
     compliance: Compliance | None = None
+    #: (n_att, n_def) 0..1, or None (all 1): how much of the compliance margins each pair may use this
+    #: step — ``Duel`` sets it in place each tick: a tangle's defender chain is pressed while the tangle
+    #: is being made, not while its shape is steered (``docs/control.md``, "A yielding defender").
+    pressing: np.ndarray | None = None
     name = "writhe"
 
+    def _sigma_pairs(self, n_att: int, n_def: int) -> np.ndarray:
+        """(n_att·n_def,) the bound of each pair p = i·n_def + j in the attacker's step."""
+        assert self.compliance is not None
+        if self.pressing is None:
+            return np.tile(self.sigma + self.compliance.sigma, n_att)
+        return (self.sigma + self.pressing * self.compliance.sigma[None, :]).ravel()
+
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
+        n_att, n_def = ctx.T.shape
         if kernels.compiled():  # the pruning and the rows in one compiled pass (control/_row_kernels.py)
             from topowrestle.control._row_kernels import writhe_bound_rows
 
-            n_def = ctx.T.shape[1]
             if self.compliance is not None and ctx.side == 0:
-                sigma_columns = self.sigma + self.compliance.sigma
+                sigma_pairs = self._sigma_pairs(n_att, n_def)
             else:
-                sigma_columns = np.full(n_def, float(self.sigma))
-            A, lower, upper = writhe_bound_rows(ctx.dT_dq_flat, ctx.T_flat, step, sigma_columns)
+                sigma_pairs = np.full(n_att * n_def, float(self.sigma))
+            A, lower, upper = writhe_bound_rows(ctx.dT_dq_flat, ctx.T_flat, step, sigma_pairs)
             return LimitRows(A, lower, upper) if len(lower) else None
         G = ctx.dT_dq_flat
         t = ctx.T_flat
         reach = np.abs(G) @ step
         if self.compliance is not None and ctx.side == 0:
-            sigma = np.tile(self.sigma + self.compliance.sigma, ctx.T.shape[0])  # column j: defender segment j
+            sigma = self._sigma_pairs(n_att, n_def)
             active = np.abs(t) + reach >= sigma
             sigma = sigma[active]
         else:
@@ -233,12 +245,14 @@ class CapsuleClearance(Limit):
     pruning: the QP's solution is the same, with a quarter fewer rows. A pair already overlapping gets
     "no worse" (≥ 0 change); ``SeparationTask`` pushes it apart softly, so the QP is never made
     infeasible by an overlap it inherited. With
-    ``compliance`` the attacker's step may press a yielding defender segment j ``compliance.press[j]``
-    metres past contact (``YieldTask`` then moves the defender out).
+    ``compliance`` the attacker's step may press a yielding defender segment j
+    ``pressing[i, j]``·``compliance.press[j]`` metres past contact with attacker segment i (``YieldTask``
+    then moves the defender out; ``pressing`` as in ``WritheBound``, None: 1).
     """
 
     skin: float = 0.002
     compliance: Compliance | None = None
+    pressing: np.ndarray | None = None  # (n_att, n_def) 0..1 per pair, or None (all 1)
     name = "clearance"
     own = False  # True: the solved wrestler's own pairs (``SelfClearance``)
 
@@ -248,7 +262,8 @@ class CapsuleClearance(Limit):
             return None
         lower = self.skin - near.clearance
         if self.compliance is not None and ctx.side == 0 and not self.own:
-            lower -= self.compliance.press[near.j]
+            press = self.compliance.press[near.j]
+            lower -= press if self.pressing is None else press * self.pressing[near.i, near.j]
         J = ctx.clearance_jacobian(near, self.own)
         # Pruning, as for the σ rows: with |x_k| ≤ Δ_k the row's ∇c·x is at least −Σ_k |∇c_k| Δ_k, so a
         # pair that cannot close down to its bound within one step gets no row (most near pairs).

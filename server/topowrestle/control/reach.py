@@ -26,6 +26,13 @@ REACHABLE: dict[tuple[str, str], tuple[tuple[float, float, float], tuple[float, 
     ("arm", "neck_head"): ((0.1, 0.1, -0.45), (0.15, 0.15, -0.3)),
     ("arm", "arm"): ((0.05, 0.05, -0.3), (0.15, 0.15, 0.4)),
 }
+#: Against the yielding defender (the default), where it is narrower than ``REACHABLE`` (measured the same
+#: way, ``docs/control.md`` §"Steering center and density"); pairs not listed have their ``REACHABLE`` box.
+REACHABLE_YIELDING: dict[tuple[str, str], tuple[tuple[float, float, float], tuple[float, float, float]]] = {
+    ("arm", "torso"): ((-0.02, 0.05, 0.3), (0.05, 0.12, 0.5)),
+    ("arm", "neck_head"): ((0.1, 0.1, -0.45), (0.15, 0.12, -0.3)),
+    ("arm", "arm"): ((0.05, 0.05, -0.15), (0.15, 0.15, 0.4)),
+}
 #: The move format's ranges: what an unmeasured pair may ask for.
 FULL_RANGE = ((-0.5, -0.5, -math.pi / 4), (0.5, 0.5, math.pi / 4))
 
@@ -34,6 +41,11 @@ def chain_kind(chain: str) -> str:
     return "arm" if chain in ("left_arm", "right_arm") else chain
 
 
-def reachable_range(tangle: Tangle) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-    """((c1, c2, d) lower, (c1, c2, d) upper) of the tangle's chain pair (``FULL_RANGE`` if unmeasured)."""
-    return REACHABLE.get((chain_kind(tangle.attacker_chain), chain_kind(tangle.defender_chain)), FULL_RANGE)
+def reachable_range(tangle: Tangle, yielding: bool = True) -> tuple[tuple[float, float, float],
+                                                                   tuple[float, float, float]]:
+    """((c1, c2, d) lower, (c1, c2, d) upper) of the tangle's chain pair against the yielding defender
+    (the default) or, ``yielding=False``, the rigid one (``FULL_RANGE`` if unmeasured)."""
+    kind = (chain_kind(tangle.attacker_chain), chain_kind(tangle.defender_chain))
+    if yielding and kind in REACHABLE_YIELDING:
+        return REACHABLE_YIELDING[kind]
+    return REACHABLE.get(kind, FULL_RANGE)
