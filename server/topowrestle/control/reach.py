@@ -1,10 +1,12 @@
 """The reachable range of center and density per chain-pair kind (measured; documentation and tests).
 
-Measured, not derived (``docs/control.md`` §"Steering center and density" gives the sweep): each
-built-in move with its tangles' (c, d) goals set over a grid, 420 ticks against an idle defender, the
-reached coordinates read with ``topology_coordinates`` on the final poses. A box below is where every
-sampled goal was reached within 0.1 (center) and 0.15 (density) with the writhe within 0.1.
-Other placements reach further (the arm drag's left arm × left arm reaches c1 = 0.21).
+Measured, not derived (``docs/control.md`` §"Steering center and density" gives the sweep): moves made
+of typed tangles (``tests/data/topology_moves``) with their tangles' (c, d) goals set over a grid, 420
+ticks against an idle defender — rigid (``REACHABLE``) or yielding, the default (``REACHABLE_YIELDING``,
+narrower) — the reached coordinates read with ``topology_coordinates`` on the final poses. A box below
+is where the sampled goals were reached within 0.1 (center) and 0.15 (density) with the writhe within
+0.1 (sampled: the docs give the grid points that miss). Other placements reach further (the arm drag's
+left arm × left arm reaches c1 = 0.21).
 
 A goal outside the range is not clamped: it is steered toward on a best-effort basis, writhe first
 (``WritheTask`` steers the shape only while the tangle's writhe is near its goal, and only along the
