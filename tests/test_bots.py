@@ -11,9 +11,11 @@ import pytest
 from topowrestle.bots.brains import (
     ESCAPE_DRAGS,
     LEVELS,
+    REAR_ESCAPE_DRAGS,
     Brain,
     Level,
     Reactions,
+    behind,
     make_brain,
     placement,
     walk_toward,
@@ -77,6 +79,35 @@ def test_the_escaper_kneels_with_two_ramped_drags_only_when_attacked():
     grab = np.array(starts[0][1]["target"])
     assert np.allclose(np.array(pelvis["target"]) - grab, ESCAPE_DRAGS[0][2], atol=1e-6)  # heading 0: world = body
     assert [t for t, _ in brain.on_snapshot(calm, poses)] == ["drag_end"] * len(ESCAPE_DRAGS)
+
+
+@pytest.mark.parametrize("other, expected", [
+    ((-0.3, 0.0, 0.0), True),  # a behind placement
+    ((-0.3, 0.25, 0.5), True),  # behind, a little to the left, turned: still behind
+    ((0.0, 0.3, -math.pi / 2), False),  # at the left side
+    ((0.3, 0.0, math.pi), False),  # in front
+])
+def test_behind_means_within_45_degrees_of_straight_back(other, expected):
+    assert behind((0.0, 0.0, 0.0), other) is expected
+    turned = (1.0, 2.0, math.pi / 2)  # the same, with both turned a quarter and moved
+    x, y, h = other
+    assert behind(turned, (1.0 - y, 2.0 + x, h + math.pi / 2)) is expected
+
+
+def test_the_escaper_dives_forward_out_of_an_attack_from_behind():
+    logic = build_logic(Settings())
+    brain = make_brain("escaper", 1, HeadlessMatch(logic).join().welcome, react_progress=0.3)
+    skeleton = logic.skeleton
+    q = np.zeros((2, 42))
+    q[0, 0] = -0.3  # the attacker (seat 0) stands 0.3 m behind the escaper, both facing +x
+    poses = Poses(np.stack([skeleton.segments(skeleton.neutral())] * 2), q)
+    attacked = {"phase": "attack", "paused": False, "attacker": 0, "progress": 0.3, "clock": 1.0, "moves": []}
+    starts = brain.on_snapshot(attacked, poses)
+    assert [t for t, _ in starts] == ["drag_start"] * len(REAR_ESCAPE_DRAGS)
+    moved = brain.on_snapshot({**attacked, "clock": 2.0}, poses)
+    for (_, start), (_, move), (_, _, offset) in zip(starts, moved, REAR_ESCAPE_DRAGS, strict=True):
+        assert np.allclose(np.array(move["target"]) - start["target"], offset, atol=1e-6)
+    assert REAR_ESCAPE_DRAGS[1][2][0] > ESCAPE_DRAGS[1][2][0]  # the head goes further forward than a kneel's
 
 
 def test_a_scripted_escape_trigger_starts_the_kneel_the_tick_the_attack_reaches_it():

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from topowrestle.control.simulate import kneel_script, run_scenario, tangle_label
+from topowrestle.control.simulate import dive_script, kneel_script, run_scenario, tangle_label
 from topowrestle.match.rules import escape_rule
 from topowrestle.match.settings import Settings
 
@@ -70,6 +70,35 @@ def test_defender_who_kneels_too_late_stays_in_the_choke(skeleton, moves):
     assert neck[3 * HZ:].min() > 0.5 * move.tangles[0].writhe  # never let go once the kneel starts
     assert abs(neck[-1] - move.tangles[0].writhe) <= 0.15
     assert not result.events
+    assert_physically_sound(result)
+
+
+def test_defender_who_dives_forward_out_of_the_rear_choke_escapes_where_a_kneel_is_wrapped_again(skeleton, moves):
+    # 1 s into the choke (about when the escaping bot reacts in a match): kneeling straight down leaves the
+    # neck under the attacker's arm, which wraps it again; diving forward takes it out of reach.
+    move = moves["rear_choke"]
+    neck = tangle_label(move.tangles[0])
+    kneel = run_scenario(skeleton, move, kneel_script(skeleton, react_at=1.0), TEN_SECONDS,
+                         ends=escape_rule(Settings()))
+    assert not kneel.events
+    assert kneel.writhe[neck][-1] > 0.9 * move.tangles[0].writhe
+    dive = run_scenario(skeleton, move, dive_script(skeleton, react_at=1.0), TEN_SECONDS,
+                        ends=escape_rule(Settings()))
+    assert [event for _, event in dive.events] == ["escaped"]
+    # Out of the arm (under a quarter of its goal) once the dive is down; the attacker's arm gets back to
+    # about half the goal and no further, short of the designed state the lock needs: the stall rule.
+    lock = Settings().lock_progress * move.tangles[0].writhe
+    assert dive.writhe[neck][HZ:2 * HZ].min() < 0.25 * move.tangles[0].writhe
+    assert dive.writhe[neck][2 * HZ:].max() < lock < kneel.writhe[neck][2 * HZ:].max()
+    assert_physically_sound(dive)
+
+
+def test_defender_who_dives_too_late_stays_in_the_choke(skeleton, moves):
+    move = moves["rear_choke"]
+    result = run_scenario(skeleton, move, dive_script(skeleton, react_at=3.0), TEN_SECONDS,
+                          ends=escape_rule(Settings()))
+    assert not result.events
+    assert abs(result.writhe[tangle_label(move.tangles[0])][-1] - move.tangles[0].writhe) <= 0.15
     assert_physically_sound(result)
 
 

@@ -187,7 +187,14 @@ def _cmd_shapes(args: argparse.Namespace) -> int:
 def _cmd_sim(args: argparse.Namespace) -> int:
     import json
 
-    from topowrestle.control.simulate import ScriptError, kneel_script, load_script, run_scenario, write_record
+    from topowrestle.control.simulate import (
+        ScriptError,
+        dive_script,
+        kneel_script,
+        load_script,
+        run_scenario,
+        write_record,
+    )
     from topowrestle.match.rules import escape_rule
     from topowrestle.match.settings import Settings
 
@@ -196,11 +203,13 @@ def _cmd_sim(args: argparse.Namespace) -> int:
         return 2
     skeleton, move, move_path = loaded
     kind, *rest = args.defender
-    if kind not in ("idle", "kneel", "drag-script") or (kind == "drag-script") != (len(rest) == 1) or len(rest) > 1:
-        print("topowrestle sim: --defender takes idle, kneel, or drag-script FILE", file=sys.stderr)
+    if kind not in ("idle", "kneel", "dive", "drag-script") or (kind == "drag-script") != (len(rest) == 1) or \
+            len(rest) > 1:
+        print("topowrestle sim: --defender takes idle, kneel, dive, or drag-script FILE", file=sys.stderr)
         return 2
     try:
         script = {"idle": lambda: [], "kneel": lambda: kneel_script(skeleton, args.react_at),
+                  "dive": lambda: dive_script(skeleton, args.react_at),
                   "drag-script": lambda: load_script(rest[0], skeleton)}[kind]()
     except ScriptError as exc:
         print(f"topowrestle sim: {exc}", file=sys.stderr)
@@ -288,9 +297,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--move", required=True, metavar="NAME|PATH",
                      help="a built-in move's name (shared/moves) or the path of a move file anywhere")
     sim.add_argument("--defender", nargs="+", default=["idle"], metavar="KIND",
-                     help="idle | kneel | drag-script FILE (default: idle)")
+                     help="idle | kneel | dive | drag-script FILE (default: idle)")
     sim.add_argument("--react-at", type=_bounded(float, 0.0, 3600.0), default=0.2, metavar="S",
-                     help="when the kneeling defender reacts, seconds (default: %(default)s)")
+                     help="when the kneeling (diving) defender reacts, seconds (default: %(default)s)")
     sim.add_argument("--ticks", type=_bounded(int, 1, 1_000_000), default=600,
                      help="ticks to simulate, 1 to 1000000 (default: %(default)s)")
     sim.add_argument("--hz", type=_bounded(float, 1.0, 1000.0), default=60.0,

@@ -11,7 +11,9 @@ with protocol messages ``(type, fields)``. Kinds:
   a hold made in the posture editor;
 * ``escaper`` — when attacked, escapes the way the paper recommends (§4.4: the efficient escape
   reduces the writhe with little motion): it drops to its knees, ducking the head forward and down
-  out of the attacker's arms, with two drags (pelvis and head);
+  out of the attacker's arms, with two drags (pelvis and head); attacked from behind, it dives forward
+  instead (the same two drags, further forward: away from the attacker, out of its reach) — kneeling
+  straight down under a rear hold, the attacker wraps the lowered neck or chest again;
 * ``sparring`` — both of the above.
 
 Every kind plays at a **level** (``easy``, ``normal``, ``hard``; ``Level``): how long it takes to react to
@@ -31,7 +33,7 @@ from typing import Literal, get_args
 import numpy as np
 
 from topowrestle.bots.client import Poses
-from topowrestle.control.placement import KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
+from topowrestle.control.placement import DIVE_DRAGS, KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
 
 Message = tuple[str, dict]
 
@@ -49,7 +51,10 @@ PICK_RETRY_S = 0.5
 #: The kneeling escape (per the paper's rear-choke example): the control layer's drags (segment,
 #: fraction along it, offset in the wrestler's frame), each ramped in over ESCAPE_RAMP_S seconds.
 ESCAPE_DRAGS = KNEEL_DRAGS
+#: The escape from an attacker behind (``behind``): the control layer's forward dive, same drags and ramp.
+REAR_ESCAPE_DRAGS = DIVE_DRAGS
 ESCAPE_RAMP_S = KNEEL_SECONDS
+assert [d[:2] for d in ESCAPE_DRAGS] == [d[:2] for d in REAR_ESCAPE_DRAGS]  # the same grabs, other offsets
 
 
 @dataclass(frozen=True)
@@ -139,6 +144,15 @@ def placement(relation: str, distance: float, opponent: tuple[float, float, floa
     return x, y, wrap(heading)
 
 
+def behind(me: tuple[float, float, float], other: tuple[float, float, float]) -> bool:
+    """Whether ``other``'s root (x, y, heading) stands behind ``me`` — within 45° of straight back, as
+    a ``behind`` placement does (the side placements stand at 90°, ``front`` ahead)."""
+    dx, dy = other[0] - me[0], other[1] - me[1]
+    c, s = math.cos(me[2]), math.sin(me[2])
+    forward, left = c * dx + s * dy, -s * dx + c * dy
+    return forward < -abs(left)
+
+
 def walk_toward(me: tuple[float, float, float], goal: tuple[float, float, float],
                 obstacle: tuple[float, float], max_speed: float, max_turn: float) -> tuple[float, float, float]:
     """Walk intent (forward, left m/s; turn rad/s) bringing ``me`` to ``goal`` without walking through
@@ -192,6 +206,7 @@ class Brain:
     _escape_started: float | None = None
     _grabs: list[np.ndarray] = field(default_factory=list)
     _ramp_sent: float = 0.0
+    _escape_drags: tuple[tuple[str, float, tuple[float, float, float]], ...] = ESCAPE_DRAGS
 
     def __post_init__(self) -> None:
         rng = random.Random(self.seed)
@@ -264,14 +279,15 @@ class Brain:
         return out
 
     def _escape(self, snapshot: dict, poses: Poses, attacked: bool) -> list[Message]:
-        """Kneel out of the attack: two drags ramped to their offsets; let go when it is over."""
+        """Kneel out of the attack (dive forward out of one from behind, ``behind``): two drags ramped
+        to their offsets; let go when it is over."""
         segment_index = {s["name"]: k for k, s in enumerate(self.welcome["skeleton"]["segments"])}
         if not attacked:
             self._escape_at = None
             if self._escape_started is None:
                 return []
             self._escape_started, self._grabs = None, []
-            return [("drag_end", {"drag": k}) for k in range(len(ESCAPE_DRAGS))]
+            return [("drag_end", {"drag": k}) for k in range(len(self._escape_drags))]
         progress = snapshot["progress"] or 0.0
         now = snapshot["clock"]
         heading = poses.root(self.seat)[2]
@@ -284,8 +300,10 @@ class Brain:
             if self._escape_at is None or now < self._escape_at:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
+            self._escape_drags = REAR_ESCAPE_DRAGS if behind(poses.root(self.seat), poses.root(1 - self.seat)) \
+                else ESCAPE_DRAGS
             out = []
-            for k, (name, fraction, _) in enumerate(ESCAPE_DRAGS):
+            for k, (name, fraction, _) in enumerate(self._escape_drags):
                 a, b = poses.segments[self.seat, segment_index[name]]
                 point = a + fraction * (b - a)
                 self._grabs.append(point)
@@ -298,7 +316,7 @@ class Brain:
         self._ramp_sent = ramp
         out = []
         floor = self.welcome["limits"]["arena_floor_m"]
-        for k, (_, _, (fwd, left, up)) in enumerate(ESCAPE_DRAGS):
+        for k, (_, _, (fwd, left, up)) in enumerate(self._escape_drags):
             offset = np.array([c * fwd - s * left, s * fwd + c * left, up])
             target = self._grabs[k] + ramp * offset
             target[2] = max(target[2], floor)

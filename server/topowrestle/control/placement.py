@@ -1,4 +1,4 @@
-"""Where wrestlers stand: the start placement of each relation, and the kneeling escape's drags.
+"""Where wrestlers stand: the start placement of each relation, and the escapes' drags (kneel, dive).
 
 The one table of both, read by the control layer (``Placement``, headless scenarios), the FSM builder
 (through ``Placement``) and the bots (``topowrestle.bots.brains``), so a bot walks to exactly the spot
@@ -36,6 +36,17 @@ KNEEL_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
     ("head", 0.5, (0.45, 0.0, -0.75)),
 )
 KNEEL_SECONDS = 0.35
+#: The escape from a hold taken from behind: dive forward out of it, away from the attacker — the pelvis
+#: forward and down, the head forward and down out of the attacker's reach (offsets as ``KNEEL_DRAGS``,
+#: reached over ``KNEEL_SECONDS``). The attacker stands 0.3 m behind with 0.74 m of arm (upper arm,
+#: forearm, hand) from shoulders about level with the neck; the head pulled 0.85 m forward and 0.85 m
+#: down is well beyond it. Kneeling straight down instead (``KNEEL_DRAGS``) leaves the neck under the
+#: attacker's arms, which wrap it again lower down: the escaping bot's kneel never got out of the rear
+#: choke in a match (the neck tangle made again, 0.7 of its goal, within 2–3 s of the kneel).
+DIVE_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
+    ("pelvis_l", 0.0, (0.45, 0.0, -0.5)),
+    ("head", 0.5, (0.85, 0.0, -0.85)),
+)
 
 
 def attacker_root(relation: str, distance: float, defender: tuple[float, float, float]) -> tuple[float, float, float]:

@@ -7,7 +7,8 @@ A defender script is a list of timed drags (JSON, documented in ``shared/moves/R
 
 Each drag grabs the point at ``fraction`` along ``segment`` at time ``start`` (s) and pulls it toward
 its position then plus ``offset`` (world metres), reached linearly over ``duration`` seconds and held
-for ``hold`` seconds more. ``idle`` is the empty script; ``kneel`` drops the pelvis 0.45 m.
+for ``hold`` seconds more. ``idle`` is the empty script; ``kneel`` drops to the knees (the paper's
+escape); ``dive`` dives forward out of a hold from behind (``placement.DIVE_DRAGS``).
 
 A record (``--record FILE``) is JSON: ``{"format": "topowrestle-record", "version": 1, "dt": s,
 "dof_names": [...42], "move": name, "move_path": the move file's absolute path or null (a built-in
@@ -31,7 +32,7 @@ from topowrestle.body import Skeleton
 from topowrestle.control.duel import Duel
 from topowrestle.control.geometry import segment_distance_rows, segment_distances, self_clearance_pairs
 from topowrestle.control.moves import Move
-from topowrestle.control.placement import KNEEL_DRAGS, KNEEL_SECONDS
+from topowrestle.control.placement import DIVE_DRAGS, KNEEL_DRAGS, KNEEL_SECONDS
 from topowrestle.control.qp import DEFAULT_SOLVER
 from topowrestle.control.tasks import tangle_block
 from topowrestle.topology import topology_coordinates
@@ -60,6 +61,14 @@ def kneel_script(skeleton: Skeleton, react_at: float, duration: float = KNEEL_SE
     frame's offsets are world offsets."""
     return [ScriptedDrag(skeleton.segment_index[segment], fraction, react_at, duration, np.array(offset), 1e9)
             for segment, fraction, offset in KNEEL_DRAGS]
+
+
+def dive_script(skeleton: Skeleton, react_at: float, duration: float = KNEEL_SECONDS) -> list[ScriptedDrag]:
+    """The escape from a hold taken from behind: at ``react_at`` seconds dive forward out of it, away
+    from the attacker (``placement.DIVE_DRAGS``: the pelvis 0.45 m forward and 0.5 m down, the head
+    0.85 m forward and down) — the escaping bot's, where kneeling straight down is wrapped again."""
+    return [ScriptedDrag(skeleton.segment_index[segment], fraction, react_at, duration, np.array(offset), 1e9)
+            for segment, fraction, offset in DIVE_DRAGS]
 
 
 def parse_script(data: dict, skeleton: Skeleton) -> list[ScriptedDrag]:
