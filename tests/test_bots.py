@@ -94,19 +94,28 @@ def test_behind_means_within_45_degrees_of_straight_back(other, expected):
     assert behind(turned, (1.0 - y, 2.0 + x, h + math.pi / 2)) is expected
 
 
-def test_the_escaper_dives_forward_out_of_an_attack_from_behind():
+@pytest.mark.parametrize("move, attacker_x, dives", [
+    ("rear_choke", -0.3, True),  # round the neck, from behind: dives
+    ("rear_headlock", -0.3, True),
+    ("rear_choke", 0.3, False),  # (the same tangles, the attacker in front: kneels)
+    ("rear_bear_hug", -0.3, False),  # round the chest: kneels out of the arms
+    ("full_nelson", -0.3, False),
+])
+def test_the_escaper_dives_forward_out_of_a_neck_hold_from_behind(move, attacker_x, dives):
     logic = build_logic(Settings())
     brain = make_brain("escaper", 1, HeadlessMatch(logic).join().welcome, react_progress=0.3)
     skeleton = logic.skeleton
     q = np.zeros((2, 42))
-    q[0, 0] = -0.3  # the attacker (seat 0) stands 0.3 m behind the escaper, both facing +x
+    q[0, 0] = attacker_x  # the attacker (seat 0) 0.3 m behind (or in front of) the escaper, both facing +x
     poses = Poses(np.stack([skeleton.segments(skeleton.neutral())] * 2), q)
-    attacked = {"phase": "attack", "paused": False, "attacker": 0, "progress": 0.3, "clock": 1.0, "moves": []}
+    attacked = {"phase": "attack", "paused": False, "attacker": 0, "move": move, "progress": 0.3, "clock": 1.0,
+                "moves": []}
+    drags = REAR_ESCAPE_DRAGS if dives else ESCAPE_DRAGS
     starts = brain.on_snapshot(attacked, poses)
-    assert [t for t, _ in starts] == ["drag_start"] * len(REAR_ESCAPE_DRAGS)
+    assert [t for t, _ in starts] == ["drag_start"] * len(drags)
     moved = brain.on_snapshot({**attacked, "clock": 2.0}, poses)
-    for (_, start), (_, move), (_, _, offset) in zip(starts, moved, REAR_ESCAPE_DRAGS, strict=True):
-        assert np.allclose(np.array(move["target"]) - start["target"], offset, atol=1e-6)
+    for (_, start), (_, drag), (_, _, offset) in zip(starts, moved, drags, strict=True):
+        assert np.allclose(np.array(drag["target"]) - start["target"], offset, atol=1e-6)
     assert REAR_ESCAPE_DRAGS[1][2][0] > ESCAPE_DRAGS[1][2][0]  # the head goes further forward than a kneel's
 
 

@@ -11,9 +11,10 @@ with protocol messages ``(type, fields)``. Kinds:
   a hold made in the posture editor;
 * ``escaper`` — when attacked, escapes the way the paper recommends (§4.4: the efficient escape
   reduces the writhe with little motion): it drops to its knees, ducking the head forward and down
-  out of the attacker's arms, with two drags (pelvis and head); attacked from behind, it dives forward
-  instead (the same two drags, further forward: away from the attacker, out of its reach) — kneeling
-  straight down under a rear hold, the attacker wraps the lowered neck or chest again;
+  out of the attacker's arms, with two drags (pelvis and head); caught by the neck from behind (a rear
+  choke, a rear headlock), it dives forward instead (the same two drags, further forward: the head away
+  from the attacker, out of its arm's reach) — kneeling straight down, the arm follows the neck down
+  and wraps it again;
 * ``sparring`` — both of the above.
 
 Every kind plays at a **level** (``easy``, ``normal``, ``hard``; ``Level``): how long it takes to react to
@@ -51,8 +52,10 @@ PICK_RETRY_S = 0.5
 #: The kneeling escape (per the paper's rear-choke example): the control layer's drags (segment,
 #: fraction along it, offset in the wrestler's frame), each ramped in over ESCAPE_RAMP_S seconds.
 ESCAPE_DRAGS = KNEEL_DRAGS
-#: The escape from an attacker behind (``behind``): the control layer's forward dive, same drags and ramp.
+#: The escape from a hold round the neck (a tangle of the defender's ``NECK_CHAIN``) taken from behind
+#: (``behind``): the control layer's forward dive, the same drags and ramp.
 REAR_ESCAPE_DRAGS = DIVE_DRAGS
+NECK_CHAIN = "neck_head"
 ESCAPE_RAMP_S = KNEEL_SECONDS
 assert [d[:2] for d in ESCAPE_DRAGS] == [d[:2] for d in REAR_ESCAPE_DRAGS]  # the same grabs, other offsets
 
@@ -278,9 +281,16 @@ class Brain:
             out.append(("walk", {"forward": walk[0], "left": walk[1], "turn": walk[2]}))
         return out
 
+    def _neck_from_behind(self, snapshot: dict, poses: Poses) -> bool:
+        """Whether the attack (the snapshot's ``move``, looked up in the welcome's catalogue) catches the
+        neck (``NECK_CHAIN``) and its attacker stands behind (``behind``): what a player sees of it."""
+        move = next((m for m in self.welcome["moves"] if m["name"] == snapshot.get("move")), None)
+        neck = move is not None and any(chain == NECK_CHAIN for _, chain in move.get("tangles", ()))
+        return neck and behind(poses.root(self.seat), poses.root(1 - self.seat))
+
     def _escape(self, snapshot: dict, poses: Poses, attacked: bool) -> list[Message]:
-        """Kneel out of the attack (dive forward out of one from behind, ``behind``): two drags ramped
-        to their offsets; let go when it is over."""
+        """Kneel out of the attack (dive forward out of a neck hold from behind, ``_neck_from_behind``):
+        two drags ramped to their offsets; let go when it is over."""
         segment_index = {s["name"]: k for k, s in enumerate(self.welcome["skeleton"]["segments"])}
         if not attacked:
             self._escape_at = None
@@ -300,8 +310,7 @@ class Brain:
             if self._escape_at is None or now < self._escape_at:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
-            self._escape_drags = REAR_ESCAPE_DRAGS if behind(poses.root(self.seat), poses.root(1 - self.seat)) \
-                else ESCAPE_DRAGS
+            self._escape_drags = REAR_ESCAPE_DRAGS if self._neck_from_behind(snapshot, poses) else ESCAPE_DRAGS
             out = []
             for k, (name, fraction, _) in enumerate(self._escape_drags):
                 a, b = poses.segments[self.seat, segment_index[name]]

@@ -8,7 +8,7 @@ A defender script is a list of timed drags (JSON, documented in ``shared/moves/R
 Each drag grabs the point at ``fraction`` along ``segment`` at time ``start`` (s) and pulls it toward
 its position then plus ``offset`` (world metres), reached linearly over ``duration`` seconds and held
 for ``hold`` seconds more. ``idle`` is the empty script; ``kneel`` drops to the knees (the paper's
-escape); ``dive`` dives forward out of a hold from behind (``placement.DIVE_DRAGS``).
+escape); ``dive`` dives forward out of a neck hold from behind (``placement.DIVE_DRAGS``).
 
 A record (``--record FILE``) is JSON: ``{"format": "topowrestle-record", "version": 1, "dt": s,
 "dof_names": [...42], "move": name, "move_path": the move file's absolute path or null (a built-in
@@ -64,8 +64,8 @@ def kneel_script(skeleton: Skeleton, react_at: float, duration: float = KNEEL_SE
 
 
 def dive_script(skeleton: Skeleton, react_at: float, duration: float = KNEEL_SECONDS) -> list[ScriptedDrag]:
-    """The escape from a hold taken from behind: at ``react_at`` seconds dive forward out of it, away
-    from the attacker (``placement.DIVE_DRAGS``: the pelvis 0.45 m forward and 0.5 m down, the head
+    """The escape from a hold round the neck taken from behind: at ``react_at`` seconds dive forward out
+    of it, away from the attacker (``placement.DIVE_DRAGS``: the pelvis 0.45 m forward and 0.5 m down, the head
     0.85 m forward and down) — the escaping bot's, where kneeling straight down is wrapped again."""
     return [ScriptedDrag(skeleton.segment_index[segment], fraction, react_at, duration, np.array(offset), 1e9)
             for segment, fraction, offset in DIVE_DRAGS]
