@@ -40,9 +40,9 @@ KNEEL_SECONDS = 0.35
 #: out of it, away from the attacker — the pelvis forward and down, the head forward and down out of the
 #: reach of the attacker's arm (offsets as ``KNEEL_DRAGS``, reached over ``KNEEL_SECONDS``). The attacker
 #: stands 0.3 m behind with 0.74 m of arm (upper arm, forearm, hand) from shoulders about level with the
-#: neck; the head pulled 0.85 m forward and 0.85 m down is well beyond it. Kneeling straight down instead (``KNEEL_DRAGS``) leaves the neck under the
-#: attacker's arms, which wrap it again lower down: the escaping bot's kneel never got out of the rear
-#: choke in a match (the neck tangle made again, 0.7 of its goal, within 2–3 s of the kneel).
+#: neck; the head pulled 0.85 m forward and 0.85 m down is well beyond it. Kneeling straight down instead
+#: (``KNEEL_DRAGS``) leaves the neck under the attacker's arm, which follows it down and wraps it again:
+#: the escaping bot's kneel never got out of the rear choke in a match (10 of 10 tries locked).
 DIVE_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
     ("pelvis_l", 0.0, (0.45, 0.0, -0.5)),
     ("head", 0.5, (0.85, 0.0, -0.85)),
