@@ -1,9 +1,11 @@
 """One-off figures: how often an escaping bot gets out of each built-in hold (headless).
 
 For every attack move (or those named), ``--tries`` matches of one attack each: an attacker bot walks to
-the move's start placement and picks it, the escaping bot kneels out with its level's human timing
-(``topowrestle.bots.trial.escape_trial``; each try draws other reaction times). Prints each try's
-outcome and, per move, how many escaped by untangling, by the stall rule, and how many locked.
+the move's start placement and picks it, the escaping bot kneels out (dives out of a neck hold from
+behind) with its level's human timing (``topowrestle.bots.trial.escape_trial``; each try draws other
+reaction times). Prints each try's outcome and, per move, how many escaped by untangling, by the stall
+rule, how many ended so before the escaper had moved (the attacker did not make the hold), and how many
+locked.
 
     .venv/bin/python scripts/escape-trials.py --tries 10
     .venv/bin/python scripts/escape-trials.py --tries 10 --level hard --moves rear_choke full_nelson

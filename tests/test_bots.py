@@ -112,7 +112,7 @@ def test_the_escaper_dives_forward_out_of_a_neck_hold_from_behind(move, attacker
                 "moves": []}
     drags = REAR_ESCAPE_DRAGS if dives else ESCAPE_DRAGS
     starts = brain.on_snapshot(attacked, poses)
-    assert [t for t, _ in starts] == ["drag_start"] * len(drags)
+    assert [t for t, _ in starts] == ["drag_start"] * len(drags) and brain.escapes_started == [1.0]
     moved = brain.on_snapshot({**attacked, "clock": 2.0}, poses)
     for (_, start), (_, drag), (_, _, offset) in zip(starts, moved, drags, strict=True):
         assert np.allclose(np.array(drag["target"]) - start["target"], offset, atol=1e-6)

@@ -210,6 +210,8 @@ class Brain:
     _grabs: list[np.ndarray] = field(default_factory=list)
     _ramp_sent: float = 0.0
     _escape_drags: tuple[tuple[str, float, tuple[float, float, float]], ...] = ESCAPE_DRAGS
+    #: Game times (s) at which this bot started an escape, every one so far (tools: ``bots.trial``).
+    escapes_started: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         rng = random.Random(self.seed)
@@ -310,6 +312,7 @@ class Brain:
             if self._escape_at is None or now < self._escape_at:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
+            self.escapes_started.append(now)
             self._escape_drags = REAR_ESCAPE_DRAGS if self._neck_from_behind(snapshot, poses) else ESCAPE_DRAGS
             out = []
             for k, (name, fraction, _) in enumerate(self._escape_drags):

@@ -128,9 +128,10 @@ def escape_trial(logic: MatchLogic, move: str, level: str, seed: int, seconds: f
     """One attack of ``move`` against an escaping bot: an attacker bot (seat 0) walks to the move's start
     placement and picks it; the escaper (seat 1) at ``level`` kneels out of it with that level's human
     timing (its reaction times drawn with ``seed``). The first attack's outcome: ``"escaped (REASON)"``
-    (``untangled``: the kneel undid it; ``stalled``: the attack stopped rising), ``"locked"``, or
-    ``"no attack"`` (the move was never picked within ``seconds``, or the attack was
-    still on at the end)."""
+    (``untangled``: the kneel undid it; ``stalled``: the attack stopped rising), ``"REASON before any
+    escape"`` (the rules ended it before the escaper had started to move: the attacker did not make the
+    hold even unopposed), ``"locked"``, or ``"no attack"`` (the move was never picked within ``seconds``, or
+    the attack was still on at the end)."""
     m = HeadlessMatch(logic)
     attacker = make_brain("attacker", 0, m.join(name="attacker").welcome, prefer=move, seed=seed)
     escaper = make_brain("escaper", 1, m.join(name="escaper").welcome, level=level, seed=seed)
@@ -148,4 +149,7 @@ def escape_trial(logic: MatchLogic, move: str, level: str, seed: int, seconds: f
     done = ended(events)
     if not done:
         return "no attack"
-    return "locked" if done[0]["kind"] == "lock" else f"escaped ({done[0].get('reason')})"
+    if done[0]["kind"] == "lock":
+        return "locked"
+    reason = done[0].get("reason")
+    return f"escaped ({reason})" if escaper.escapes_started else f"{reason} before any escape"
