@@ -19,7 +19,7 @@ from topowrestle import kernels
 from topowrestle.control.context import NEAR_CLEARANCE, BodyState, PairState, StepContext
 from topowrestle.control.geometry import segment_distance_rows, segment_distances
 from topowrestle.control.limits import CapsuleClearance, SelfClearance, StepBound, SupportLimit, WritheBound
-from topowrestle.control.step import build_problem
+from topowrestle.control.step import assemble_qp, build_problem
 from topowrestle.control.tasks import Tangle, Task, WritheTask
 from topowrestle.topology import TopologyCoordinates, desired_writhe_matrix, writhe_matrix, writhe_matrix_and_gradient
 
@@ -370,6 +370,37 @@ def test_task_and_limit_rows_match_reference_on_duel_states(skeleton, duel_state
     for label in ("WritheTask", "WritheTask with coordinate rows", "YieldTask", "WritheBound", "CapsuleClearance",
                   "SelfClearance", "Floor", "SupportLimit", "SeparationTask", "PostureTask"):
         assert seen.get(label, 0) > 0, (label, seen)
+
+
+def test_qp_assembly_random_empty_and_conflicting(skeleton):
+    """The step's QP assembly (``step.assemble_qp``: cost products, box, widening to admit 0) compiled
+    against the reference: random rows, zero weights, no task rows, no limit rows, no box, boxes that
+    conflict (lb > ub: resolved toward no motion), infinite and NaN bounds."""
+    rng = np.random.default_rng(17)
+    dof = skeleton.dof
+    cases = []
+    for m, k, r in ((40, 3, 25), (1, 1, 1), (0, 2, 10), (12, 0, 0), (78, 4, 60)):
+        A = rng.normal(0.0, 1.0, (m, dof)) * (rng.random((m, dof)) < 0.4)  # sparse, as posture rows are
+        w = rng.uniform(0.0, 5.0, m)
+        w[: m // 4] = 0.0
+        lo, hi = rng.normal(-0.1, 0.2, r), rng.normal(0.1, 0.2, r)
+        box_lo, box_hi = rng.normal(-0.2, 0.1, (k, dof)), rng.normal(0.2, 0.1, (k, dof))
+        cases.append((A, w, rng.normal(0.0, 1.0, m), 0.02, box_lo, box_hi, lo, hi))
+    A, w, b, reg, box_lo, box_hi, lo, hi = cases[0]
+    box_lo, box_hi, lo, hi = box_lo.copy(), box_hi.copy(), lo.copy(), hi.copy()
+    box_lo[0, :5], box_hi[1, :5] = 0.3, -0.3  # conflicting: the box lies on one side of 0
+    box_lo[2, 5], box_hi[2, 6] = -np.inf, np.inf
+    box_lo[1, 7], hi[3], lo[4] = np.nan, np.nan, -np.inf
+    cases.append((A, w, b, reg, box_lo, box_hi, lo, hi))
+    for case in cases:
+        ref, out = both(assemble_qp, *case)
+        for name, r_arr, o_arr in zip(("P", "q", "lb", "ub", "l", "u"), ref, out, strict=True):
+            finite = np.isfinite(r_arr)
+            np.testing.assert_array_equal(o_arr[~finite], r_arr[~finite], err_msg=name)  # the same inf / NaN
+            close(r_arr[finite], o_arr[finite])
+        P, q, lb, ub, l, u = out
+        assert np.all(~(lb > 0.0)) and np.all(~(ub < 0.0)) and np.all(~(l > 0.0)) and np.all(~(u < 0.0))
+        np.testing.assert_allclose(P, P.T, atol=1e-12)
 
 
 def fake_context(skeleton, T, dT_dq, side=0):

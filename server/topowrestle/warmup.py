@@ -88,6 +88,15 @@ def warm() -> dict[str, float]:
                     limit.rows(c, step)
 
         timed("task and limit rows", row_builders)
+
+        def assembly() -> None:  # the step's QP assembly, through build_problem
+            from topowrestle.control.limits import JointLimits, StepBound
+            from topowrestle.control.step import build_problem
+            from topowrestle.control.tasks import PostureTask
+
+            build_problem(ctx, [PostureTask(q0)], [StepBound(), JointLimits()], 0.02)
+
+        timed("QP assembly", assembly)
     return timings
 
 

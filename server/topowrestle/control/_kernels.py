@@ -156,3 +156,57 @@ def clearance_jacobian(gradient, jacobian, index, side):  # pragma: no cover - c
                 for k in range(dof):
                     out[m, k] += g * jacobian[sgi, e, c, k]
     return out
+
+
+@jit
+def _maximum(a, b):  # pragma: no cover - compiled
+    """np.maximum of two floats (NaN propagates, as numpy's does)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a >= b else b
+
+
+@jit
+def _minimum(a, b):  # pragma: no cover - compiled
+    """np.minimum of two floats (NaN propagates, as numpy's does)."""
+    if a != a or b != b:
+        return math.nan
+    return a if a <= b else b
+
+
+@jit
+def assemble_qp(A, w, b, regularisation, box_lo, box_hi, lo, hi):  # pragma: no cover - compiled
+    """The QP of one step from its stacked rows, in one pass (``step.assemble_qp`` is the reference):
+
+    cost P = 2 W_q + 2 AᵀWA, q = −2 AᵀWb of the task rows A (m, n), weights w (m,), targets b (m,);
+    the box lb, ub (n,): the tightest of the limits' boxes box_lo, box_hi (k, n), widened to admit 0;
+    the rows' bounds lo, hi (r,) widened to admit 0. One call instead of the reference's ~15 numpy
+    calls; the products stay BLAS's."""
+    m, n = A.shape
+    WA = np.empty((m, n))
+    for i in range(m):
+        for j in range(n):
+            WA[i, j] = w[i] * A[i, j]
+    P = np.dot(A.T, WA)  # BLAS, as the reference's products (a loop here was 2× slower: dense writhe rows)
+    q = np.dot(b, WA)
+    for j in range(n):
+        q[j] *= -2.0
+        for k in range(n):
+            P[j, k] *= 2.0
+        P[j, j] += 2.0 * regularisation
+    lb = np.empty(n)
+    ub = np.empty(n)
+    for j in range(n):
+        low, high = -math.inf, math.inf
+        for r in range(box_lo.shape[0]):
+            low = _maximum(low, box_lo[r, j])
+            high = _minimum(high, box_hi[r, j])
+        lb[j] = _minimum(low, 0.0)
+        ub[j] = _maximum(high, 0.0)
+    lo_out = np.empty(lo.shape[0])
+    hi_out = np.empty(hi.shape[0])
+    for r in range(lo.shape[0]):
+        lo_out[r] = _minimum(lo[r], 0.0)
+        hi_out[r] = _maximum(hi[r], 0.0)
+    return P, q, lb, ub, lo_out, hi_out
+

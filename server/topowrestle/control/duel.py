@@ -139,6 +139,11 @@ class Wrestler:
     engaged: bool = False
 
 
+def _clamp(value: float, limit: float) -> float:
+    """``value`` within ±``limit`` (NaN stays NaN, as with np.clip)."""
+    return value if value != value else min(max(value, -limit), limit)
+
+
 @dataclass(frozen=True)
 class TickReport:
     """One tick: both steps' reports (attacker first), the roles and the attack's progress (0..1, None
@@ -293,9 +298,9 @@ class Duel:
                  max_turn: float) -> None:
         """Walk intent in the wrestler's own frame: m/s forward and left, rad/s turning, each clamped to
         the caller's limits (±``max_speed`` m/s, ±``max_turn`` rad/s: the match's ``Settings``)."""
-        self.wrestlers[wrestler].walk = (float(np.clip(forward, -max_speed, max_speed)),
-                                         float(np.clip(left, -max_speed, max_speed)),
-                                         float(np.clip(turn, -max_turn, max_turn)))
+        # min/max on floats, not np.clip (~2 µs a call on a scalar; this runs for both wrestlers every tick)
+        self.wrestlers[wrestler].walk = (_clamp(float(forward), max_speed), _clamp(float(left), max_speed),
+                                         _clamp(float(turn), max_turn))
 
     # ------------------------------------------------------------------ the tick
     def _tasks(self, wrestler: int) -> list[Task]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from topowrestle import kernels
 from topowrestle.body import Skeleton
 from topowrestle.control.context import BodyState, PairState, StepContext
 from topowrestle.control.limits import Limit, StepBound
@@ -52,45 +53,65 @@ class StepReport:
         return self.status == "kept"
 
 
-def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limit],
-                  regularisation: float) -> QProblem:
-    """Assemble the QP of one step from its tasks (cost) and limits (rows and box)."""
-    dof = ctx.dof
-    # All task rows stacked, so the cost is two products whatever the number of tasks:
-    # P = 2 W_q + 2 AᵀWA, q = −2 AᵀW b.
-    task_rows = [r for r in (task.rows(ctx) for task in tasks) if r is not None]
-    if task_rows:
-        A = np.concatenate([r.A for r in task_rows])
-        WA = np.concatenate([r.weight for r in task_rows])[:, None] * A
-        P = A.T @ WA
-        P *= 2.0
-        q = WA.T @ np.concatenate([r.b for r in task_rows])
-        q *= -2.0
-    else:
-        P, q = np.zeros((dof, dof)), np.zeros(dof)
+def assemble_qp(A: np.ndarray, w: np.ndarray, b: np.ndarray, regularisation: float, box_lo: np.ndarray,
+                box_hi: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The QP's arrays from the step's stacked rows (the numpy reference of the compiled
+    ``_kernels.assemble_qp``): P = 2 W_q + 2 AᵀWA and q = −2 AᵀWb from the task rows A (m, dof),
+    weights w (m,) and targets b (m,); the box lb, ub (dof,) the tightest of the limits' boxes
+    box_lo, box_hi (k, dof); every bound widened to admit x = 0. Returns (P, q, lb, ub, lo, hi)."""
+    if kernels.compiled():
+        from topowrestle.control._kernels import assemble_qp as kernel
+
+        return kernel(A, w, b, regularisation, box_lo, box_hi, lo, hi)
+    dof = A.shape[1]
+    # All task rows stacked, so the cost is two products whatever the number of tasks.
+    WA = w[:, None] * A
+    P = A.T @ WA
+    P *= 2.0
+    q = WA.T @ b
+    q *= -2.0
     P.flat[:: dof + 1] += 2.0 * regularisation  # W_q on the diagonal
     lb, ub = np.full(dof, -np.inf), np.full(dof, np.inf)
+    for low, high in zip(box_lo, box_hi, strict=True):
+        lb, ub = np.maximum(lb, low), np.minimum(ub, high)
+    # Conflicting boxes (a joint outside its range and a step bound) resolve toward "no motion", and
+    # every row must admit x = 0 (so the QP is never infeasible by construction).
+    return P, q, np.minimum(lb, 0.0), np.maximum(ub, 0.0), np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+
+
+def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limit],
+                  regularisation: float) -> QProblem:
+    """Assemble the QP of one step from its tasks (cost) and limits (rows and box): the objects give
+    their row blocks, ``assemble_qp`` turns the stacked blocks into the problem in one call."""
+    dof = ctx.dof
+    task_rows = [r for r in (task.rows(ctx) for task in tasks) if r is not None]
     step = next((lim.vector(dof) for lim in limits if isinstance(lim, StepBound)), np.full(dof, 0.1))
-    blocks, groups, start = [], {}, 0
+    lows, highs, blocks, groups, start = [], [], [], {}, 0
     for limit in limits:
         box = limit.box(ctx)
         if box is not None:
-            lb, ub = np.maximum(lb, box[0]), np.minimum(ub, box[1])
+            lows.append(box[0])
+            highs.append(box[1])
         rows = limit.rows(ctx, step)
         if rows is not None and len(rows.l):
             blocks.append(rows)
             groups[limit.name] = slice(start, start + len(rows.l))
             start += len(rows.l)
-    # Conflicting boxes (a joint outside its range and a step bound) resolve toward "no motion".
-    lb, ub = np.minimum(lb, 0.0), np.maximum(ub, 0.0)
+    if task_rows:
+        A_t = np.concatenate([r.A for r in task_rows])
+        w = np.concatenate([r.weight for r in task_rows])
+        b = np.concatenate([r.b for r in task_rows])
+    else:
+        A_t, w, b = np.zeros((0, dof)), np.zeros(0), np.zeros(0)
     if blocks:
         A = np.concatenate([r.A for r in blocks])
         lo = np.concatenate([r.l for r in blocks])
         hi = np.concatenate([r.u for r in blocks])
     else:
         A, lo, hi = np.zeros((0, dof)), np.zeros(0), np.zeros(0)
-    # Every row must admit x = 0 (so the QP is never infeasible by construction).
-    lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+    box_lo = np.array(lows, float) if lows else np.zeros((0, dof))
+    box_hi = np.array(highs, float) if highs else np.zeros((0, dof))
+    P, q, lb, ub, lo, hi = assemble_qp(A_t, w, b, regularisation, box_lo, box_hi, lo, hi)
     return QProblem(P, q, A, lo, hi, lb, ub, groups)
 
 

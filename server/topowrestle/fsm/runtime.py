@@ -152,6 +152,10 @@ class Fsm:
                 self._counters[e.source].append(e.move)
         for names in self._counters.values():
             names.sort()
+        #: Per move, filled on first use: each tangle's cells of the writhe matrix, and (rest writhes, whether
+        #: at rest, the formation's denominators) for ``_formation``.
+        self._cells: dict[str, tuple[np.ndarray, ...]] = {}
+        self._scales: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._paths = {name: self._path(name, index) for name in self._moves}
 
     def _launchable(self, node: Node) -> list[str]:
@@ -192,8 +196,11 @@ class Fsm:
     def _tangle_writhes(self, name: str, T_ab: np.ndarray) -> np.ndarray:
         """(K,) the writhe w (eq. 2: the sum of its block of T_ab) of each of ``name``'s K tangles."""
         flat = T_ab.ravel()
-        return np.array([float(flat[self.skeleton.chain_pair_index(t.attacker_chain, t.defender_chain)[0]].sum())
-                         for t in self._moves[name].tangles])
+        cells = self._cells.get(name)
+        if cells is None:
+            cells = self._cells[name] = tuple(self.skeleton.chain_pair_index(t.attacker_chain, t.defender_chain)[0]
+                                              for t in self._moves[name].tangles)
+        return np.array([float(flat[index].sum()) for index in cells])
 
     def _formation(self, name: str, T_ab: np.ndarray) -> np.ndarray:
         """(K,) how far each of ``name``'s K tangles is formed in T_ab, 0..1: its writhe's way from where
@@ -202,11 +209,15 @@ class Fsm:
         that merely stand near each other already wind (a rear choke's arm × neck pair reads 0.28 of its
         goal at the start placement, which counted a hold not begun as under way). A tangle whose rest
         writhe is already at its goal counts as formed."""
-        rest = self._paths[name].rest
-        goal = np.array([t.writhe for t in self._moves[name].tangles])
-        span = goal - rest
-        at_rest = goal * span <= 1e-9  # the rest writhe is already at (or beyond) the goal
-        made = (self._tangle_writhes(name, T_ab) - rest) / np.where(at_rest, 1.0, span)
+        scale = self._scales.get(name)
+        if scale is None:  # per move, once: what depends on the move alone
+            rest = self._paths[name].rest
+            goal = np.array([t.writhe for t in self._moves[name].tangles])
+            span = goal - rest
+            at_rest = goal * span <= 1e-9  # the rest writhe is already at (or beyond) the goal
+            scale = self._scales[name] = (rest, at_rest, np.where(at_rest, 1.0, span))
+        rest, at_rest, denominator = scale
+        made = (self._tangle_writhes(name, T_ab) - rest) / denominator
         return np.where(at_rest, 1.0, np.clip(made, 0.0, 1.0))
 
     # ------------------------------------------------------------------ per-tick queries
