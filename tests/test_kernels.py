@@ -398,7 +398,7 @@ def test_qp_assembly_random_empty_and_conflicting(skeleton):
             finite = np.isfinite(r_arr)
             np.testing.assert_array_equal(o_arr[~finite], r_arr[~finite], err_msg=name)  # the same inf / NaN
             close(r_arr[finite], o_arr[finite])
-        P, q, lb, ub, l, u = out
+        P, _, lb, ub, l, u = out
         assert np.all(~(lb > 0.0)) and np.all(~(ub < 0.0)) and np.all(~(l > 0.0)) and np.all(~(u < 0.0))
         np.testing.assert_allclose(P, P.T, atol=1e-12)
 

@@ -273,3 +273,35 @@ def support_rows(anchors, heading, com, com_jacobian, margin, recovery):  # prag
         lower[r] = min(lo[r] - margin - com_r, recovery)
         upper[r] = max(hi[r] + margin - com_r, -recovery)
     return A, lower, upper
+
+
+@jit
+def clearance_rows(J, clearance, skin, press, pressed, step):  # pragma: no cover - compiled
+    """``CapsuleClearance.rows`` after the Jacobian: each near pair's lower bound skin − clearance
+    (− press[pressed[k]] when ``press`` is given: the attacker's step against a yielding defender,
+    ``pressed`` the defender segment of each pair; an empty ``press`` otherwise), and only the rows that
+    can bind within the step box, Σ_c |J_kc| step_c ≥ −lower. Returns (A, lower, upper = +inf)."""
+    k_pairs, dof = J.shape
+    lower_all = np.empty(k_pairs)
+    keep = np.empty(k_pairs, np.int64)
+    count = 0
+    for k in range(k_pairs):
+        low = skin - clearance[k]
+        if press.shape[0] > 0:
+            low -= press[pressed[k]]
+        lower_all[k] = low
+        reach = 0.0
+        for c in range(dof):
+            reach += abs(J[k, c]) * step[c]
+        if reach >= -low:
+            keep[count] = k
+            count += 1
+    A = np.empty((count, dof))
+    lower = np.empty(count)
+    upper = np.full(count, np.inf)
+    for r in range(count):
+        k = keep[r]
+        for c in range(dof):
+            A[r, c] = J[k, c]
+        lower[r] = lower_all[k]
+    return A, lower, upper

@@ -223,6 +223,10 @@ class WritheBound(Limit):
         return LimitRows(G, -bound - t, bound - t)
 
 
+#: ``clearance_rows``' "no compliance" (an empty press array).
+_NO_PRESS = np.zeros(0)
+
+
 @dataclass
 class CapsuleClearance(Limit):
     """Capsules of the two bodies do not come closer: clearance_ij + ∇clearance_ij·x ≥ skin.
@@ -246,9 +250,17 @@ class CapsuleClearance(Limit):
         near = ctx.self_pairs if self.own else ctx.near_pairs
         if len(near.i) == 0:
             return None
+        compliance = self.compliance if ctx.side == 0 and not self.own else None  # the attacker's step presses
+        if kernels.compiled():  # the bounds and the pruning in one compiled pass (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import clearance_rows
+
+            press = compliance.press if compliance is not None else _NO_PRESS
+            A, lower, upper = clearance_rows(ctx.clearance_jacobian(near, self.own), near.clearance,
+                                             float(self.skin), press, near.j, step)
+            return LimitRows(A, lower, upper) if len(lower) else None
         lower = self.skin - near.clearance
-        if self.compliance is not None and ctx.side == 0 and not self.own:
-            lower -= self.compliance.press[near.j]
+        if compliance is not None:
+            lower -= compliance.press[near.j]
         J = ctx.clearance_jacobian(near, self.own)
         # Pruning, as for the σ rows: with |x_k| ≤ Δ_k the row's ∇c·x is at least −Σ_k |∇c_k| Δ_k, so a
         # pair that cannot close down to its bound within one step gets no row (most near pairs).
