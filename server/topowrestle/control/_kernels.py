@@ -1,6 +1,7 @@
 """Compiled kernels of the control layer (numba), beside their numpy references: segment–segment
 distances and gradients (``geometry.segment_distance_rows``), the near capsule pairs of two bodies
-(``context.StepContext.near_pairs``) and their clearance Jacobian (``StepContext.clearance_jacobian``).
+(``context.StepContext.near_pairs``) and their clearance Jacobian (``StepContext.clearance_jacobian``),
+and the step's QP assembly from its stacked rows (``step.assemble_qp``).
 Same inputs, outputs and formulas as the references; units metres, world frame.
 
 The chain rule ∂T/∂q (``context.chain_rule``) has no kernel: it is one batched matmul, which BLAS
@@ -209,4 +210,3 @@ def assemble_qp(A, w, b, regularisation, box_lo, box_hi, lo, hi):  # pragma: no 
         lo_out[r] = _minimum(lo[r], 0.0)
         hi_out[r] = _maximum(hi[r], 0.0)
     return P, q, lb, ub, lo_out, hi_out
-
