@@ -108,6 +108,39 @@ async def test_the_loop_keeps_a_fixed_rate_without_drift(logic):
     assert summary.lag_ms_p99 == pytest.approx(0, abs=1e-6)
 
 
+class RecordingLogic(MatchLogic):
+    """Records when each match ticked (``now`` per match id)."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.times: dict[str, list[float]] = {}
+
+    def tick(self, state, intents, now):
+        self.times.setdefault(state.id, []).append(now)
+        return super().tick(state, intents, now)
+
+
+@pytest.mark.parametrize("on_grid", [False, True])
+async def test_tick_on_grid_makes_matches_started_apart_fall_due_together(logic, on_grid):
+    recording = clone(logic, RecordingLogic, tick_on_grid=on_grid)
+    clock = VirtualClock(sleepers=2, start=1000.0 + 1 / 150)  # off the 60 Hz grid
+    first = MatchRunner("first", recording, Metrics(), executor=None, clock=clock)
+    second = MatchRunner("second", recording, Metrics(), executor=None, clock=clock)
+    first.start()
+    await asyncio.sleep(0)  # its first tick, then it sleeps to its next deadline
+    clock.spend(1 / 150)  # the second match is created 6.7 ms later
+    await run_virtually(clock, 2.0, second)
+    await first.dispose()
+    dt = 1 / 60
+    a, b = recording.times["first"][1:], recording.times["second"][1:]  # (the first ticks run at start)
+    assert len(a) >= 110 and len(b) >= 110
+    if on_grid:  # every later tick on the grid, the two matches' at the same instants
+        assert all(abs(t / dt - round(t / dt)) < 1e-6 for t in a + b)
+        assert set(map(lambda t: round(t / dt), a)) >= set(map(lambda t: round(t / dt), b[:-1]))
+    else:  # each keeps its own phase: 6.7 ms apart
+        assert abs((b[0] - a[0]) % dt - (1 / 150) % dt) < 1e-6
+
+
 async def test_a_late_loop_catches_up_then_re_anchors_and_counts_what_it_skipped(logic):
     clock = VirtualClock()
     cost = 0.05  # three tick intervals per tick

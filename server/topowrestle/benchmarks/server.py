@@ -132,9 +132,11 @@ def run(quick: bool) -> list[Row]:
     """Rows: per N, tick wall time p50/p99 with the achieved rate and snapshot lag in the note."""
     seconds = QUICK_MEASURE_S if quick else MEASURE_S
     # The defaults, then two alternatives to the one-at-a-time tick gate for comparison: ticks inline on the
-    # event loop, and ticks of different matches in parallel threads (gate wait 0).
+    # event loop, and ticks of different matches in parallel threads (gate wait 0); then all matches on one
+    # tick grid (one event-loop wake-up per tick for all of them), with the ticks in threads and inline.
     plan = [(1, {}), (2, {})] if quick else [(1, {}), (2, {}), (4, {}), (8, {}), (4, {"tick_in_thread": "false"}),
-                                             (4, {"tick_gate_wait_s": "0"})]
+                                             (4, {"tick_gate_wait_s": "0"}), (8, {"tick_on_grid": "true"}),
+                                             (8, {"tick_on_grid": "true", "tick_in_thread": "false"})]
     server_cpus, _ = _cpus()
     print(f"  server on CPU {sorted(server_cpus) if server_cpus else 'any'}, bots on the others; "
           f"{seconds:g} s per run; attacker vs escaper bots in every match")

@@ -2,9 +2,12 @@
 
 Schedule: tick k is due at ``t0 + k·dt`` (no drift: deadlines are computed, never accumulated from
 sleeps). A late tick runs at once; a loop more than ``max_catchup_ticks`` behind re-anchors its
-schedule and counts the ticks it skipped — it never silently runs slow. A tick whose own duration
-exceeds ``dt`` is an overrun (counted). A tick that raises is counted and logged; the loop carries on,
-and after ``tick_error_reset`` failures in a row the round restarts from its start placement.
+schedule and counts the ticks it skipped — it never silently runs slow. With ``tick_on_grid`` the
+first deadline is the next multiple of dt on the clock, so all matches' ticks fall due together and the
+event loop wakes once per tick for all of them (a wake-up costs ~0.1 ms of CPU on the development VM).
+A tick whose own duration exceeds ``dt`` is an overrun (counted). A tick that raises is counted and
+logged; the loop carries on, and after ``tick_error_reset`` failures in a row the round restarts from
+its start placement.
 
 With ``tick_in_thread`` the numeric tick runs in a worker thread: the event loop keeps reading and
 writing sockets (GIL switches every few ms) instead of freezing for a whole tick. The ticks of all
@@ -25,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
+import math
 import threading
 import time
 from collections.abc import Iterator
@@ -197,6 +201,8 @@ class MatchRunner:
     async def _run(self) -> None:
         dt = self.settings.dt
         deadline = self.clock.now()
+        if self.settings.tick_on_grid:  # the next multiple of dt: every such match falls due at the same instants
+            deadline = math.ceil(deadline / dt - 1e-9) * dt
         while not self.state.disposed:
             async with self._lock:
                 if self.state.disposed:

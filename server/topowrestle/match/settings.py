@@ -49,6 +49,9 @@ class Settings:
                                          "counted) instead of running late ticks back to back", 1, 600)
     tick_in_thread: bool = _setting(True, "run the numeric tick in a worker thread so the event loop keeps "
                                           "serving sockets while a match computes")
+    tick_on_grid: bool = _setting(False, "start every match's schedule on one tick_hz grid of the monotonic clock, "
+                                         "so all matches fall due together and the event loop wakes once per tick "
+                                         "for all of them instead of once per match (each wake-up costs CPU)")
     tick_threads: int = _setting(4, "worker threads for the ticks of all matches (see tick_gate_wait_s)", 1, 64)
     tick_gate_wait_s: float = _setting(1 / 60, "ticks of different matches take turns (one at a time: in parallel "
                                                "they only fight over the GIL); a tick waits at most this long for "
