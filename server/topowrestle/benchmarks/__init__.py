@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 #: Benchmark modules, in report order. Each has ``run(quick: bool) -> list[Row]``.
-MODULES = ("topology", "control", "fsm", "snapshot", "replay", "loop", "server", "cluster", "soak")
+MODULES = ("topology", "control", "fsm", "snapshot", "replay", "loop", "match", "server", "cluster", "soak")
 #: Run only when named (``--only soak``): minutes long, and heavy on a shared machine.
 OPT_IN = ("soak",)
 
