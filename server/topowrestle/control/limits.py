@@ -235,6 +235,10 @@ class WritheBound(Limit):
         return LimitRows(G, -bound - t, bound - t)
 
 
+#: ``clearance_rows``' "no compliance" (an empty press array).
+_NO_PRESS = np.zeros(0)
+
+
 @dataclass
 class CapsuleClearance(Limit):
     """Capsules of the two bodies do not come closer: clearance_ij + ∇clearance_ij·x ≥ skin.
@@ -256,14 +260,29 @@ class CapsuleClearance(Limit):
     name = "clearance"
     own = False  # True: the solved wrestler's own pairs (``SelfClearance``)
 
+    def _press(self, ctx: StepContext, near: NearPairs) -> np.ndarray | None:
+        """(k,) m each near pair may press past contact in this step, or None: only the attacker's step
+        against a yielding defender presses (``compliance.press`` of the defender segment, times the
+        pair's ``pressing`` share)."""
+        if self.compliance is None or ctx.side != 0 or self.own:
+            return None
+        press = self.compliance.press[near.j]
+        return press if self.pressing is None else press * self.pressing[near.i, near.j]
+
     def rows(self, ctx: StepContext, step: np.ndarray) -> LimitRows | None:
         near = ctx.self_pairs if self.own else ctx.near_pairs
         if len(near.i) == 0:
             return None
+        press = self._press(ctx, near)
+        if kernels.compiled():  # the bounds and the pruning in one compiled pass (control/_row_kernels.py)
+            from topowrestle.control._row_kernels import clearance_rows
+
+            A, lower, upper = clearance_rows(ctx.clearance_jacobian(near, self.own), near.clearance,
+                                             float(self.skin), _NO_PRESS if press is None else press, step)
+            return LimitRows(A, lower, upper) if len(lower) else None
         lower = self.skin - near.clearance
-        if self.compliance is not None and ctx.side == 0 and not self.own:
-            press = self.compliance.press[near.j]
-            lower -= press if self.pressing is None else press * self.pressing[near.i, near.j]
+        if press is not None:
+            lower -= press
         J = ctx.clearance_jacobian(near, self.own)
         # Pruning, as for the σ rows: with |x_k| ≤ Δ_k the row's ∇c·x is at least −Σ_k |∇c_k| Δ_k, so a
         # pair that cannot close down to its bound within one step gets no row (most near pairs).
