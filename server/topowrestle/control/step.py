@@ -97,22 +97,21 @@ def build_problem(ctx: StepContext, tasks: Sequence[Task], limits: Sequence[Limi
             blocks.append(rows)
             groups[limit.name] = slice(start, start + len(rows.l))
             start += len(rows.l)
-    if task_rows:
-        A_t = np.concatenate([r.A for r in task_rows])
-        w = np.concatenate([r.weight for r in task_rows])
-        b = np.concatenate([r.b for r in task_rows])
-    else:
-        A_t, w, b = np.zeros((0, dof)), np.zeros(0), np.zeros(0)
-    if blocks:
-        A = np.concatenate([r.A for r in blocks])
-        lo = np.concatenate([r.l for r in blocks])
-        hi = np.concatenate([r.u for r in blocks])
-    else:
-        A, lo, hi = np.zeros((0, dof)), np.zeros(0), np.zeros(0)
+    A_t, w, b = _stacked(task_rows, ("A", "weight", "b"), dof)
+    A, lo, hi = _stacked(blocks, ("A", "l", "u"), dof)
     box_lo = np.array(lows, float) if lows else np.zeros((0, dof))
     box_hi = np.array(highs, float) if highs else np.zeros((0, dof))
     P, q, lb, ub, lo, hi = assemble_qp(A_t, w, b, regularisation, box_lo, box_hi, lo, hi)
     return QProblem(P, q, A, lo, hi, lb, ub, groups)
+
+
+def _stacked(blocks: Sequence[object], fields: tuple[str, str, str], dof: int
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The row blocks' ``fields`` (a (k, dof) matrix, then two (k,) vectors) stacked; empty without any."""
+    if not blocks:
+        return np.zeros((0, dof)), np.zeros(0), np.zeros(0)
+    matrix, first, second = ([getattr(r, f) for r in blocks] for f in fields)
+    return np.concatenate(matrix), np.concatenate(first), np.concatenate(second)
 
 
 def take_step(skeleton: Skeleton, pair: PairState, side: int, tasks: Sequence[Task], limits: Sequence[Limit],
