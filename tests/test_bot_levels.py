@@ -2,10 +2,16 @@
 easy bot to holds and wins rounds; a passive player still loses to the hard one; the escaping bot gets
 out of the holds from behind."""
 
+from functools import partial
+
 import pytest
 
-from topowrestle.bots.trial import escape_trial, trial
+from topowrestle.bots.brains import make_brain
+from topowrestle.bots.trial import _brain_intents, _play, escape_trial, trial
 from topowrestle.match import Settings, build_logic
+from topowrestle.match.headless import HeadlessMatch
+from topowrestle.match.intents import Ready
+from topowrestle.net.protocol import Protocol
 
 pytestmark = [pytest.mark.unit, pytest.mark.slow]
 
@@ -39,3 +45,20 @@ def test_the_escaping_bot_dives_out_of_the_holds_from_behind(logic, move, level)
         if outcomes[-1].startswith("escaped"):
             break
     assert outcomes[-1].startswith("escaped"), outcomes
+
+
+def test_walked_in_the_attacker_bot_makes_the_rear_headlock_against_an_idle_defender(logic):
+    # The bot picks the move as soon as it is offered (~0.6 m and 1 rad off its placement) and the attack
+    # walks it in. Released at the first tick within APPROACH_NEAR, its root stood 9.5 cm off with its
+    # feet trailing 5 cm behind the pelvis, and the hold stalled at 0.28 (10 of 10 tries); walked on to
+    # the placement with the feet back under it, it is made and locks, as from the placement headless.
+    m = HeadlessMatch(logic)
+    attacker = make_brain("attacker", 0, m.join(name="attacker").welcome, prefer="rear_headlock", seed=0)
+    idle = make_brain("idle", 1, m.join(name="idle").welcome, seed=0)
+    protocol = Protocol(logic.settings, logic.skeleton.n_segments, tuple(logic.moves))
+    m.tick((0, Ready()), (1, Ready()))
+    drivers = {b.seat: partial(_brain_intents, b, protocol, n_seg=logic.skeleton.n_segments) for b in (attacker, idle)}
+    events = _play(m, protocol, drivers, [attacker, idle], int(25 * logic.settings.tick_hz),
+                   lambda seen: any(e["kind"] in ("escape", "lock") for e in seen))
+    ended = [(e["kind"], e.get("move")) for e in events if e["kind"] in ("escape", "lock")]
+    assert ended == [("lock", "rear_headlock")], ended

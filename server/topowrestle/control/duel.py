@@ -65,12 +65,22 @@ DENSITY_RATE = 0.6
 #: A yielding defender standing still holds its root's x, y and heading with this weight (below a
 #: drag's 200): pressure moves its limbs and spine, not its stance.
 STANCE_WEIGHT = 100.0
+#: Walking: each tick the gliding feet move this fraction of the way back to the standing stance under
+#: the root (``Duel._glide``).
+STANCE_RATE = 0.1
 #: Walking in: an attack's tangles and grips are fully on once the attacker's root is within this many
 #: metres and radians of the move's start placement (nothing at 1.5 times these), or once one of the
 #: move's tangles is this far to its goal (the attack was already under way).
 APPROACH_NEAR = 0.10
 APPROACH_TURN = math.radians(15.0)
 APPROACH_ENGAGED = 0.25
+#: Engaged at its placement, the attacker walks on until its root is within ``ARRIVED_M`` m and
+#: ``ARRIVED_TURN`` rad of it (at most ``ARRIVE_S`` s more): engaging only latches the tangles on, and a
+#: root let go at the first tick within ``APPROACH_NEAR`` stood ~9 cm off for the whole attack (a rear
+#: headlock started 9.5 cm behind and to the right of its placement stalls at 0.28 of its goal).
+ARRIVED_M = 0.01
+ARRIVED_TURN = math.radians(2.0)
+ARRIVE_S = 0.5
 #: A grip counts as closed (the defender is then held by it, ``HeldGripTask``) within this many metres
 #: of closing, and lets go once pulled more than ``GRIP_RELEASE`` open.
 GRIP_CLOSED = 0.02
@@ -137,6 +147,9 @@ class Wrestler:
     failures: int = 0
     #: The current attack has reached its start placement (``Duel.approach_scale``); reset by ``set_roles``.
     engaged: bool = False
+    #: Ticks since ``engaged`` while still walking the last of the way in (``Duel._walking_in``), None
+    #: once arrived (or engaged by an attack already under way: no walk). Reset by ``set_roles``.
+    walking_in: int | None = 0
 
 
 @dataclass(frozen=True)
@@ -190,6 +203,10 @@ class Duel:
         self.limits: list[Limit] = [StepBound(), JointLimits(), WritheBound(compliance=self.compliance),
                                     CapsuleClearance(compliance=self.compliance), SelfClearance(), Floor()]
         self._pair = PairState.of(bodies[0], bodies[1])
+        #: The standing stance: both feet's endpoints (2, 2, 2) in the root's frame (x forward, y left, m)
+        #: of the neutral configuration, where walking brings the feet back to (``_glide``).
+        neutral = skeleton.neutral()
+        self._stance = BodyState.of(skeleton, neutral).segments[list(self.feet)][..., :2] - neutral[:2]
         index = {name: k for k, name in enumerate(skeleton.dof_names)}
         self._flex_dofs = (index["root_pitch"], index["lumbar_flex"], index["thorax_flex"])
         #: (pair, tangles, their coordinates): ``tangle_coordinates``'s last answer.
@@ -224,7 +241,13 @@ class Duel:
             self.attacker = attacker
         self.move = move
         self.tracked = None
-        self.wrestlers[attacker].engaged = False
+        w = self.wrestlers[attacker]
+        # An attack already under way when it starts (a switch, an FSM state mid-hold: one of its
+        # tangles ≥ APPROACH_ENGAGED of its goal) is engaged at once, with no walk; any other walks in.
+        # Judged here, not while walking in: an arm brushing the defender on the way (a rear bear hug's
+        # right arm × right arm reached 0.25 of its goal 25 cm out) must not end the walk.
+        w.engaged = move is not None and self._formed() >= APPROACH_ENGAGED
+        w.walking_in = None if w.engaged else 0
         self.held = {}
         self.set_ik_mode(False)
 
@@ -301,6 +324,7 @@ class Duel:
     def _tasks(self, wrestler: int) -> list[Task]:
         w = self.wrestlers[wrestler]
         body = self.body(wrestler)
+        support_before = w.foot_anchors[..., :2].reshape(-1, 2).mean(axis=0)  # (walking glides the anchors)
         # Only under an attack: in free play nobody presses, and both wrestlers are alike (a stance hold
         # on one of them made it settle ~100× slower than the other after a placement).
         yielding = self.compliance if wrestler == self.defender and self.move is not None else None
@@ -333,13 +357,14 @@ class Duel:
                 and yielding is not None and not w.drags:
             # The hold on the defender: its passive posture goes toward the designed one as the attack
             # progresses (a nelson raises the arms, a front headlock bends it forward); a drag drops it.
-            tasks.append(DesignedPostureTask(self._designed[1], self._attack_progress(), weight=HELD_WEIGHT,
-                                             gain=0.05))
+            tasks.append(DesignedPostureTask(self._designed[1], self._attack_progress() * self.approach_scale(),
+                                             weight=HELD_WEIGHT, gain=0.05))
         if yielding is not None and self.move is not None:  # (a rigid defender is not held)
             tasks.extend(HeldGripTask(self.move.grips[k], held, self._held_dofs(self.move.grips[k]))
                          for k, held in sorted(self.held.items()))
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
-        tasks.append(BalanceTask(w.foot_anchors[..., :2].reshape(-1, 2).sum(axis=0) / (w.foot_anchors.size // 3)))
+        support = w.foot_anchors[..., :2].reshape(-1, 2).mean(axis=0)
+        tasks.append(BalanceTask(support, lead=support - support_before))
         for drag in w.drags.values():
             tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
         return tasks
@@ -372,7 +397,8 @@ class Duel:
         """How far the tangles and grips of the current attack are switched in, 0..1 (see "Walking in",
         ``docs/control.md``): 1 once the attacker has reached the move's start placement relative to the
         defender (within ``APPROACH_NEAR`` m and ``APPROACH_TURN`` rad) or the attack is already under
-        way (one of its tangles ≥ ``APPROACH_ENGAGED`` of its goal: a switch, an FSM state mid-hold);
+        way when it starts (one of its tangles ≥ ``APPROACH_ENGAGED`` of its goal: a switch, an FSM
+        state mid-hold; judged by ``set_roles``);
         before that it ramps from 0 at 1.5 times those distances. Latched per attack (``set_roles``)."""
         w = self.wrestlers[self.attacker]
         if self.move is None or w.engaged:
@@ -380,10 +406,26 @@ class Duel:
         error, turn = self.placement_error()
         scale = min(1.0, max(0.0, 3.0 - 2.0 * error / APPROACH_NEAR)) * \
             min(1.0, max(0.0, 3.0 - 2.0 * abs(turn) / APPROACH_TURN))
-        if scale >= 1.0 or self._formed() >= APPROACH_ENGAGED:
+        if scale >= 1.0:
             w.engaged = True
-            return 1.0
         return scale
+
+    def _walking_in(self, w: Wrestler) -> bool:
+        """Whether the attacker still walks toward its start placement this tick: until its root is
+        within ``ARRIVED_M`` / ``ARRIVED_TURN`` of it and its feet within ``ARRIVED_M`` of the standing
+        stance under it (``_glide``), or ``ARRIVE_S`` after it engaged. Latched per attack."""
+        if w.walking_in is None:
+            return False
+        if w.engaged:
+            error, turn = self.placement_error()
+            q = self.body(self.attacker).q
+            stance = _turned(self._stance, np.zeros(2), float(q[3])) + q[:2]
+            feet = float(np.abs(w.foot_anchors[..., :2] - stance).max())  # (the walk brings them under it)
+            if (max(error, feet) <= ARRIVED_M and abs(turn) <= ARRIVED_TURN) or w.walking_in * self.dt >= ARRIVE_S:
+                w.walking_in = None
+                return False
+            w.walking_in += 1
+        return True
 
     def placement_error(self) -> tuple[float, float]:
         """(metres, radians): how far the attacker's root is from the current move's start placement
@@ -430,7 +472,7 @@ class Duel:
             return [WritheOnlyTask(t, wd) for t, wd in w.ik_writhes.items()]
         tasks: list[Task] = []
         scale = self.approach_scale()
-        if scale < 1.0:
+        if self._walking_in(w):
             d = self.body(self.defender).q
             x, y, heading = self.move.start.attacker_root(d[:2], float(d[3]))
             root = RootTask(np.array([x, y]), heading)
@@ -505,11 +547,16 @@ class Duel:
             elif reach > GRIP_RELEASE:
                 self.held.pop(k, None)
 
-    @staticmethod
-    def _glide(w: Wrestler, body: BodyState, step_xy: np.ndarray, turn: float) -> None:
+    def _glide(self, w: Wrestler, body: BodyState, step_xy: np.ndarray, turn: float) -> None:
         """Planted feet glide with a commanded root motion (a walk): the anchors move with the root's
-        planar step ``step_xy`` (m) and turn ``turn`` (rad) about it."""
-        w.foot_anchors[..., :2] = _turned(w.foot_anchors[..., :2], body.q[:2], turn) + step_xy
+        planar step ``step_xy`` (m) and turn ``turn`` (rad) about it, and ``STANCE_RATE`` of the way
+        back to the standing stance under the root (``_stance``): the root never follows its command
+        exactly, and without this the feet trailed 5 cm behind the pelvis after a walk (a rear
+        headlock walked into from there stalled at 0.28 of its goal; from the standing stance it locks)."""
+        glided = _turned(w.foot_anchors[..., :2], body.q[:2], turn) + step_xy
+        heading = float(body.q[3]) + turn
+        stance = _turned(self._stance, np.zeros(2), heading) + body.q[:2] + step_xy
+        w.foot_anchors[..., :2] = glided + STANCE_RATE * (stance - glided)
 
     def tick(self) -> TickReport:
         """Advance one tick: attacker step, then defender step with the attacker's new pose."""

@@ -405,15 +405,25 @@ class FootContactTask(Task):
 
 @dataclass
 class BalanceTask(Task):
-    """Keep the centre of mass (x, y) over the feet's support: track the midpoint of the foot anchors."""
+    """Keep the centre of mass (x, y) over the feet's support: track the midpoint of the foot anchors.
+
+    ``lead`` (2,) m: how far the support moved this tick (walking: the feet glide, ``Duel._glide``); the
+    centre of mass moves with it as well as ``gain`` of the way to it. Without it the centre of mass
+    tracked a walking support only at ``gain`` per tick, lagged by several centimetres, and the QP held
+    it back with the arms and spine against the root's walk: an attacker walking in arrived with its right
+    shoulder raised 0.5 rad and its neck and spine bent sideways (a rear bear hug's left arm then went
+    over the defender's arm, not under it)."""
 
     support_center: np.ndarray  # (2,) world metres
     weight: float = 100.0
     gain: float = 0.2
+    lead: np.ndarray | None = None
 
     def rows(self, ctx: StepContext) -> TaskRows:
-        return TaskRows(ctx.me.com_jacobian[:2], self.gain * (self.support_center - ctx.me.com[:2]),
-                        np.full(2, self.weight))
+        b = self.gain * (self.support_center - ctx.me.com[:2])
+        if self.lead is not None:
+            b = b + self.lead
+        return TaskRows(ctx.me.com_jacobian[:2], b, np.full(2, self.weight))
 
 
 @dataclass
