@@ -10,6 +10,7 @@ import pytest
 
 from topowrestle.bots.brains import (
     ESCAPE_DRAGS,
+    FRONT_ESCAPE_DRAGS,
     LEVELS,
     REAR_ESCAPE_DRAGS,
     Brain,
@@ -94,29 +95,32 @@ def test_behind_means_within_45_degrees_of_straight_back(other, expected):
     assert behind(turned, (1.0 - y, 2.0 + x, h + math.pi / 2)) is expected
 
 
-@pytest.mark.parametrize("move, attacker_x, dives", [
-    ("rear_choke", -0.3, True),  # round the neck, from behind: dives
-    ("rear_headlock", -0.3, True),
-    ("rear_choke", 0.3, False),  # (the same tangles, the attacker in front: kneels)
-    ("rear_bear_hug", -0.3, False),  # round the chest: kneels out of the arms
-    ("full_nelson", -0.3, False),
+@pytest.mark.parametrize("move, attacker_x, attacker_y, escape", [
+    ("rear_choke", -0.3, 0.0, "dive"),  # round the neck, from behind: dives forward
+    ("rear_headlock", -0.3, 0.0, "dive"),
+    ("front_headlock", 0.3, 0.0, "back"),  # round the neck, from the front: sits back out
+    ("rear_choke", 0.3, 0.0, "back"),  # (the same tangles, the attacker in front: sits back)
+    ("side_headlock", 0.0, 0.3, "kneel"),  # round the neck, from the side: kneels
+    ("rear_bear_hug", -0.3, 0.0, "kneel"),  # round the chest: kneels out of the arms
+    ("full_nelson", -0.3, 0.0, "kneel"),
 ])
-def test_the_escaper_dives_forward_out_of_a_neck_hold_from_behind(move, attacker_x, dives):
+def test_the_escaper_gets_away_from_the_attacker_out_of_a_neck_hold(move, attacker_x, attacker_y, escape):
     logic = build_logic(Settings())
     brain = make_brain("escaper", 1, HeadlessMatch(logic).join().welcome, react_progress=0.3)
     skeleton = logic.skeleton
     q = np.zeros((2, 42))
-    q[0, 0] = attacker_x  # the attacker (seat 0) 0.3 m behind (or in front of) the escaper, both facing +x
+    q[0, 0], q[0, 1] = attacker_x, attacker_y  # the attacker (seat 0) 0.3 m behind, in front or at the side
     poses = Poses(np.stack([skeleton.segments(skeleton.neutral())] * 2), q)
     attacked = {"phase": "attack", "paused": False, "attacker": 0, "move": move, "progress": 0.3, "clock": 1.0,
                 "moves": []}
-    drags = REAR_ESCAPE_DRAGS if dives else ESCAPE_DRAGS
+    drags = {"dive": REAR_ESCAPE_DRAGS, "back": FRONT_ESCAPE_DRAGS, "kneel": ESCAPE_DRAGS}[escape]
     starts = brain.on_snapshot(attacked, poses)
     assert [t for t, _ in starts] == ["drag_start"] * len(drags) and brain.escapes_started == [1.0]
     moved = brain.on_snapshot({**attacked, "clock": 2.0}, poses)
     for (_, start), (_, drag), (_, _, offset) in zip(starts, moved, drags, strict=True):
         assert np.allclose(np.array(drag["target"]) - start["target"], offset, atol=1e-6)
     assert REAR_ESCAPE_DRAGS[1][2][0] > ESCAPE_DRAGS[1][2][0]  # the head goes further forward than a kneel's
+    assert FRONT_ESCAPE_DRAGS[1][2][0] < 0 < ESCAPE_DRAGS[1][2][0]  # sitting back: the head goes backward
 
 
 def test_a_scripted_escape_trigger_starts_the_kneel_the_tick_the_attack_reaches_it():

@@ -15,6 +15,7 @@ import pytest
 from topowrestle.body import load_skeleton
 from topowrestle.control.duel import Duel, tangle_block
 from topowrestle.control.moves import MOVES_DIR, MoveError, load_moves, parse_move
+from topowrestle.control.shapes import check_shape_frames
 from topowrestle.control.simulate import run_scenario, start_configurations
 from topowrestle.fsm import DEFAULT_FSM_PATH, FsmError, load_fsm, relation, tangle_list
 from topowrestle.fsm.build import build_fsm
@@ -213,6 +214,30 @@ def test_switching_moves_mid_way_keeps_the_shared_tangle(skeleton, fsm, first, s
     assert min(ratios) >= 0.5, "the shared tangle was let go during the switch"
     assert fsm.path_node(second, duel.pair.T) == designed_node(fsm, second)
     assert all(w.failures == 0 for w in duel.wrestlers)
+
+
+@pytest.mark.parametrize("name", ["front_headlock", "hammerlock", "side_headlock"])
+def test_tracked_as_the_fsm_says_from_its_placement_the_hold_is_made_as_headless(skeleton, fsm, name):
+    """A match tracks ``where(...).tangles`` each tick. Edge by edge (each edge's targets, plus what was
+    half formed) these holds were never made from their own placement: an edge ends only at f = 1, which
+    a tracked tangle approaches but never reaches (front headlock 0.33 progress, hammerlock 0.5), or an
+    obstructed tangle never reaches (side headlock 0.56, 4 of 9 shape checks). The attacker tracks the
+    move's target configuration (§4.4), so they are made, and pass their shape checks, as headless."""
+    move = fsm.move(name)
+    duel = Duel(skeleton, *start_configurations(skeleton, move))
+    duel.set_roles(0, move)
+    assert fsm.next_tangles(name, duel.pair.T) == move.tangles  # at the untangled start already
+    frames = []
+    for k in range(10 * HZ):
+        where = fsm.where(name, duel.pair.T, relation(skeleton, duel.q(0), duel.q(1)))
+        assert where.tangles == move.tangles
+        duel.track(where.tangles)
+        duel.tick()
+        if k >= 10 * HZ - HZ:
+            frames.append((duel.q(0).copy(), duel.q(1).copy()))
+    assert fsm.progress(name, duel.pair.T) == 1.0
+    failed = [r.says for r in check_shape_frames(skeleton, move, frames) if not r.passed]
+    assert not failed, failed
 
 
 def test_progress_rises_along_an_attack_that_follows_the_fsm(skeleton, fsm):

@@ -34,7 +34,7 @@ from typing import Literal, get_args
 import numpy as np
 
 from topowrestle.bots.client import Poses
-from topowrestle.control.placement import DIVE_DRAGS, KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
+from topowrestle.control.placement import BACK_OUT_DRAGS, DIVE_DRAGS, KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
 
 Message = tuple[str, dict]
 
@@ -55,9 +55,12 @@ ESCAPE_DRAGS = KNEEL_DRAGS
 #: The escape from a hold round the neck (a tangle of the defender's ``NECK_CHAIN``) taken from behind
 #: (``behind``): the control layer's forward dive, the same drags and ramp.
 REAR_ESCAPE_DRAGS = DIVE_DRAGS
+#: The escape from a hold round the neck taken from the front (``in_front``): the control layer's
+#: sitting back out of it, away from the attacker, the same drags and ramp.
+FRONT_ESCAPE_DRAGS = BACK_OUT_DRAGS
 NECK_CHAIN = "neck_head"
 ESCAPE_RAMP_S = KNEEL_SECONDS
-assert [d[:2] for d in ESCAPE_DRAGS] == [d[:2] for d in REAR_ESCAPE_DRAGS]  # the same grabs, other offsets
+assert [d[:2] for d in ESCAPE_DRAGS] == [d[:2] for d in REAR_ESCAPE_DRAGS] == [d[:2] for d in FRONT_ESCAPE_DRAGS]
 
 
 @dataclass(frozen=True)
@@ -154,6 +157,15 @@ def behind(me: tuple[float, float, float], other: tuple[float, float, float]) ->
     c, s = math.cos(me[2]), math.sin(me[2])
     forward, left = c * dx + s * dy, -s * dx + c * dy
     return forward < -abs(left)
+
+
+def in_front(me: tuple[float, float, float], other: tuple[float, float, float]) -> bool:
+    """Whether ``other``'s root stands in front of ``me`` — within 45° of straight ahead, as a ``front``
+    placement does."""
+    dx, dy = other[0] - me[0], other[1] - me[1]
+    c, s = math.cos(me[2]), math.sin(me[2])
+    forward, left = c * dx + s * dy, -s * dx + c * dy
+    return forward > abs(left)
 
 
 def walk_toward(me: tuple[float, float, float], goal: tuple[float, float, float],
@@ -283,15 +295,23 @@ class Brain:
             out.append(("walk", {"forward": walk[0], "left": walk[1], "turn": walk[2]}))
         return out
 
-    def _neck_from_behind(self, snapshot: dict, poses: Poses) -> bool:
-        """Whether the attack (the snapshot's ``move``, looked up in the welcome's catalogue) catches the
-        neck (``NECK_CHAIN``) and its attacker stands behind (``behind``): what a player sees of it."""
+    def _escape_for(self, snapshot: dict, poses: Poses) -> tuple[tuple[str, float, tuple[float, float, float]], ...]:
+        """The escape from this attack, by what a player sees of it: whether it catches the neck
+        (``NECK_CHAIN``, the snapshot's ``move`` looked up in the welcome's catalogue) and where its
+        attacker stands. Caught by the neck from behind: dive forward (``REAR_ESCAPE_DRAGS``); from the
+        front: sit back out (``FRONT_ESCAPE_DRAGS``) — both away from the attacker, whose arm follows a
+        neck kneeling straight down; anything else: kneel out (``ESCAPE_DRAGS``)."""
         move = next((m for m in self.welcome["moves"] if m["name"] == snapshot.get("move")), None)
-        neck = move is not None and any(chain == NECK_CHAIN for _, chain in move.get("tangles", ()))
-        return neck and behind(poses.root(self.seat), poses.root(1 - self.seat))
+        if move is None or not any(chain == NECK_CHAIN for _, chain in move.get("tangles", ())):
+            return ESCAPE_DRAGS
+        me, attacker = poses.root(self.seat), poses.root(1 - self.seat)
+        if behind(me, attacker):
+            return REAR_ESCAPE_DRAGS
+        return FRONT_ESCAPE_DRAGS if in_front(me, attacker) else ESCAPE_DRAGS
 
     def _escape(self, snapshot: dict, poses: Poses, attacked: bool) -> list[Message]:
-        """Kneel out of the attack (dive forward out of a neck hold from behind, ``_neck_from_behind``):
+        """Kneel out of the attack (out of a neck hold from behind or in front, away from the attacker:
+        ``_escape_for``):
         two drags ramped to their offsets; let go when it is over."""
         segment_index = {s["name"]: k for k, s in enumerate(self.welcome["skeleton"]["segments"])}
         if not attacked:
@@ -313,7 +333,7 @@ class Brain:
                 return []
             self._escape_started, self._grabs, self._ramp_sent = now, [], 0.0
             self.escapes_started.append(now)
-            self._escape_drags = REAR_ESCAPE_DRAGS if self._neck_from_behind(snapshot, poses) else ESCAPE_DRAGS
+            self._escape_drags = self._escape_for(snapshot, poses)
             out = []
             for k, (name, fraction, _) in enumerate(self._escape_drags):
                 a, b = poses.segments[self.seat, segment_index[name]]

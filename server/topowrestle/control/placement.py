@@ -47,6 +47,17 @@ DIVE_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
     ("pelvis_l", 0.0, (0.45, 0.0, -0.5)),
     ("head", 0.5, (0.85, 0.0, -0.85)),
 )
+#: The escape from a hold round the neck taken from the front (a front headlock: the head under the
+#: attacker's armpit, the defender bent forward): sit back out of it, away from the attacker — the pelvis
+#: 0.5 m back and 0.5 m down, the head 0.9 m back and 0.5 m down, out from under the arm (offsets as
+#: ``KNEEL_DRAGS``, reached over ``KNEEL_SECONDS``). Kneeling forward (``KNEEL_DRAGS``) drives the head
+#: further under the arm: headless, kneeling at 1 s left the arm × neck tangle at 0.4 of its goal and a
+#: match attacker wrapped it again (the escaping bots were locked in 10 of 10 tries at both levels);
+#: sitting back at 1.5 s undid it (+0.006 against a goal of −0.109).
+BACK_OUT_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
+    ("pelvis_l", 0.0, (-0.5, 0.0, -0.5)),
+    ("head", 0.5, (-0.9, 0.0, -0.5)),
+)
 
 
 def attacker_root(relation: str, distance: float, defender: tuple[float, float, float]) -> tuple[float, float, float]:

@@ -30,9 +30,6 @@ from topowrestle.fsm.nodes import Edge, Node
 from topowrestle.fsm.store import FsmError, MovesDirs, read_fsm, stored_move_fields
 from topowrestle.topology import writhe_matrix
 
-#: A tangle at this fraction of its goal writhe is held: the attacker keeps tracking it (``Fsm._next``).
-FORMED = 0.5
-
 
 @dataclass(frozen=True)
 class Location:
@@ -310,15 +307,20 @@ class Fsm:
         return _Position(path, i, j, path.edge_targets[e], fe, nearest, made, x)
 
     def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
-        """The next edge's targets, plus every tangle of the move already half formed in T_ab: an attack
-        never lets go of what it holds. Without that the tracked set flipped between an edge's targets
-        and the previous edge's as the position wavered near a state, and the half-made tangle unwound
-        each time it was dropped (a front headlock's neck writhe rose to 0.25 of 0.4 and fell back)."""
-        move = self._moves[name]
-        if pos.j is None:
-            return move.tangles
-        keep = set(pos.targets) | {k for k in range(len(move.tangles)) if pos.formation[k] >= FORMED}
-        return tuple(move.tangles[k] for k in sorted(keep))
+        """What the attacker tracks: the move's target configuration — all its tangles — wherever the
+        attack stands on its path (§4.4: "once the attack is specified, the attacker tries to tangle
+        its body with the defender's body according to the target configuration", T_d of eq. 13). The
+        path's states locate the attack, measure its progress and offer switches and counters (§4.3,
+        Fig. 6); they are the builder's untangling of the designed posture, not a sequence to track.
+        Tracked edge by edge (each edge's targets, plus what is half formed) the holds were not made
+        from their own placement: an edge ends only at f = 1, which a tracked tangle approaches but
+        never reaches (a front headlock stood at 0.98 of its first tangle and 0.33 progress, a
+        hammerlock at 0.5) or which an obstructed tangle never reaches (a side headlock's head × torso
+        tangle at 0.68, the arm round the head never tracked: 0.56, 4 of 9 shape checks); moving on
+        past half an edge, tangles tracked in the builder's order instead of together left the front
+        headlock at 2 of 7 shape checks and a half nelson at 0.64 (docs/fsm.md §5)."""
+        del pos  # where the attack stands does not change its target
+        return self._moves[name].tangles
 
     def _secured(self, pos: _Position) -> Node:
         """The state an attack at ``pos`` has secured: its path node, or a transit state's base."""

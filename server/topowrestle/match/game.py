@@ -312,7 +312,12 @@ class MatchLogic:
         a, d = attack.attacker, attack.defender
         view = self.offers.attack(attack.move, self._T(state, a), state.duel.q(a), state.duel.q(d))
         state.node = view.node
-        verdict = attack.clock.judge(view.progress, state.clock, self.settings, view.formation)
+        # Each tangle's formation is judged once the attacker has reached its placement (the Duel's
+        # ``engaged``): walking in, limbs brush the defender and wind incidentally — a side headlock
+        # launched 0.41 m off read 0.32 on its arm × arm tangle, which fell back as it walked on and
+        # counted as an escape ("untangled") before the hold had begun.
+        engaged = state.duel.wrestlers[a].engaged
+        verdict = attack.clock.judge(view.progress, state.clock, self.settings, view.formation if engaged else ())
         if verdict is Verdict.LOCK:
             out.event(state, "lock", seat=a, move=attack.move)
             self.phases.end_round(state, a, "lock", out)
