@@ -1,8 +1,9 @@
 """One-off figures: how often an escaping bot gets out of each built-in hold (headless).
 
 For every attack move (or those named), ``--tries`` matches of one attack each: an attacker bot walks to
-the move's start placement and picks it, the escaping bot kneels out (dives out of a neck hold from
-behind) with its level's human timing (``topowrestle.bots.trial.escape_trial``; each try draws other
+the move's start placement and picks it, the escaping bot kneels out (dives forward out of a neck hold
+from behind, sits back out of one from the front, slips down out of arms round the torso from behind)
+with its level's human timing (``topowrestle.bots.trial.escape_trial``; each try draws other
 reaction times). Prints each try's outcome and, per move, how many escaped by untangling, by the stall
 rule, how many ended so before the escaper had moved (the attacker did not make the hold), and how many
 locked.

@@ -34,24 +34,15 @@ def test_a_passive_player_loses_to_the_hard_bot(logic):
     assert result.won == 0 and result.rounds.count(1) == logic.settings.points_to_win, result.rounds
 
 
-#: The rear bear hug, walked in to its placement, closes from 0.05 to 0.77 of the hold in 0.9 s; the hard
-#: escaper starts 0.7 s in and its kneel is held up by the hug (the defender's root dropped to 0.75 m and
-#: was back at 0.81): locked in 10 of 10 tries at both levels (README, "How often the escaping bot gets
-#: out of each hold"). Strict: the entry must go once an escape gets out of it.
-NOT_ESCAPED = {("rear_bear_hug", "hard")}
-
-
-@pytest.mark.parametrize("move, level", [
-    pytest.param(move, level, marks=pytest.mark.xfail(strict=True, reason="never escaped (README figures)"))
-    if (move, level) in NOT_ESCAPED else (move, level)
-    for move, level in [("rear_choke", "normal"), ("rear_choke", "hard"), ("rear_bear_hug", "hard"),
-                        ("front_headlock", "normal")]])
+@pytest.mark.parametrize("move, level", [("rear_choke", "normal"), ("rear_choke", "hard"), ("rear_bear_hug", "hard"),
+                                         ("front_headlock", "normal")])
 def test_the_escaping_bot_gets_out_of_the_holds_round_the_neck_and_from_behind(logic, move, level):
     # An attacker bot walks in and picks the move; the escaper reacts with its level's human timing and
     # dives forward out of the choke (kneeling straight down instead, it was wrapped again: locked in
     # 10 of 10 tries at both levels, scripts/escape-trials.py), sits back out of the front headlock
-    # (kneeling forward drove the head further under the arm: locked in 10 of 10 at both levels), kneels
-    # out of the bear hug.
+    # (kneeling forward drove the head further under the arm: locked in 10 of 10 at both levels), and
+    # slips down out of the rear bear hug with an arm raised (kneeling, its arms caught on the hug's:
+    # locked in 10 of 10 at both levels once the attacker walked in to its placement).
     outcomes = []
     for seed in range(3):
         outcomes.append(escape_trial(logic, move, level, seed))

@@ -13,6 +13,7 @@ from topowrestle.bots.brains import (
     FRONT_ESCAPE_DRAGS,
     LEVELS,
     REAR_ESCAPE_DRAGS,
+    TORSO_ESCAPE_DRAGS,
     Brain,
     Level,
     Reactions,
@@ -101,10 +102,12 @@ def test_behind_means_within_45_degrees_of_straight_back(other, expected):
     ("front_headlock", 0.3, 0.0, "back"),  # round the neck, from the front: sits back out
     ("rear_choke", 0.3, 0.0, "back"),  # (the same tangles, the attacker in front: sits back)
     ("side_headlock", 0.0, 0.3, "kneel"),  # round the neck, from the side: kneels
-    ("rear_bear_hug", -0.3, 0.0, "kneel"),  # round the chest: kneels out of the arms
-    ("full_nelson", -0.3, 0.0, "kneel"),
+    ("rear_bear_hug", -0.3, 0.0, "slip"),  # round the chest from behind: slips down, an arm raised
+    ("front_bear_hug", 0.3, 0.0, "kneel"),  # (round the chest from the front: kneels)
+    ("full_nelson", -0.3, 0.0, "kneel"),  # the arms from behind: kneels
 ])
-def test_the_escaper_gets_away_from_the_attacker_out_of_a_neck_hold(move, attacker_x, attacker_y, escape):
+def test_the_escaper_picks_its_escape_by_what_is_caught_and_where_the_attacker_stands(move, attacker_x, attacker_y,
+                                                                                      escape):
     logic = build_logic(Settings())
     brain = make_brain("escaper", 1, HeadlessMatch(logic).join().welcome, react_progress=0.3)
     skeleton = logic.skeleton
@@ -113,7 +116,8 @@ def test_the_escaper_gets_away_from_the_attacker_out_of_a_neck_hold(move, attack
     poses = Poses(np.stack([skeleton.segments(skeleton.neutral())] * 2), q)
     attacked = {"phase": "attack", "paused": False, "attacker": 0, "move": move, "progress": 0.3, "clock": 1.0,
                 "moves": []}
-    drags = {"dive": REAR_ESCAPE_DRAGS, "back": FRONT_ESCAPE_DRAGS, "kneel": ESCAPE_DRAGS}[escape]
+    drags = {"dive": REAR_ESCAPE_DRAGS, "back": FRONT_ESCAPE_DRAGS, "slip": TORSO_ESCAPE_DRAGS,
+             "kneel": ESCAPE_DRAGS}[escape]
     starts = brain.on_snapshot(attacked, poses)
     assert [t for t, _ in starts] == ["drag_start"] * len(drags) and brain.escapes_started == [1.0]
     moved = brain.on_snapshot({**attacked, "clock": 2.0}, poses)

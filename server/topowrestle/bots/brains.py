@@ -14,7 +14,9 @@ with protocol messages ``(type, fields)``. Kinds:
   out of the attacker's arms, with two drags (pelvis and head); caught by the neck from behind (a rear
   choke, a rear headlock), it dives forward instead (the same two drags, further forward: the head away
   from the attacker, out of its arm's reach) — kneeling straight down, the arm follows the neck down
-  and wraps it again;
+  and wraps it again; caught by the neck from the front (a front headlock) it sits back out of it,
+  away from the attacker; caught round the torso from behind (a rear bear hug) it slips down out of
+  the arms with one arm raised (pelvis and right hand: kneeling, its arms caught on the hug's);
 * ``sparring`` — both of the above.
 
 Every kind plays at a **level** (``easy``, ``normal``, ``hard``; ``Level``): how long it takes to react to
@@ -34,7 +36,14 @@ from typing import Literal, get_args
 import numpy as np
 
 from topowrestle.bots.client import Poses
-from topowrestle.control.placement import BACK_OUT_DRAGS, DIVE_DRAGS, KNEEL_DRAGS, KNEEL_SECONDS, attacker_root
+from topowrestle.control.placement import (
+    BACK_OUT_DRAGS,
+    DIVE_DRAGS,
+    KNEEL_DRAGS,
+    KNEEL_SECONDS,
+    SLIP_OUT_DRAGS,
+    attacker_root,
+)
 
 Message = tuple[str, dict]
 
@@ -58,7 +67,11 @@ REAR_ESCAPE_DRAGS = DIVE_DRAGS
 #: The escape from a hold round the neck taken from the front (``in_front``): the control layer's
 #: sitting back out of it, away from the attacker, the same drags and ramp.
 FRONT_ESCAPE_DRAGS = BACK_OUT_DRAGS
+#: The escape from arms round the torso (a tangle of the defender's ``TORSO_CHAIN``) taken from behind:
+#: the control layer's slipping down out of them with one arm raised (other grabs, the same ramp).
+TORSO_ESCAPE_DRAGS = SLIP_OUT_DRAGS
 NECK_CHAIN = "neck_head"
+TORSO_CHAIN = "torso"
 ESCAPE_RAMP_S = KNEEL_SECONDS
 assert [d[:2] for d in ESCAPE_DRAGS] == [d[:2] for d in REAR_ESCAPE_DRAGS] == [d[:2] for d in FRONT_ESCAPE_DRAGS]
 
@@ -300,11 +313,14 @@ class Brain:
         (``NECK_CHAIN``, the snapshot's ``move`` looked up in the welcome's catalogue) and where its
         attacker stands. Caught by the neck from behind: dive forward (``REAR_ESCAPE_DRAGS``); from the
         front: sit back out (``FRONT_ESCAPE_DRAGS``) — both away from the attacker, whose arm follows a
-        neck kneeling straight down; anything else: kneel out (``ESCAPE_DRAGS``)."""
+        neck kneeling straight down; caught round the torso from behind: slip down out of the arms with
+        one arm raised (``TORSO_ESCAPE_DRAGS``), the defender's arms over the hug catch on the
+        attacker's when it kneels; anything else: kneel out (``ESCAPE_DRAGS``)."""
         move = next((m for m in self.welcome["moves"] if m["name"] == snapshot.get("move")), None)
-        if move is None or not any(chain == NECK_CHAIN for _, chain in move.get("tangles", ())):
-            return ESCAPE_DRAGS
+        chains = {chain for _, chain in move.get("tangles", ())} if move is not None else set()
         me, attacker = poses.root(self.seat), poses.root(1 - self.seat)
+        if NECK_CHAIN not in chains:
+            return TORSO_ESCAPE_DRAGS if TORSO_CHAIN in chains and behind(me, attacker) else ESCAPE_DRAGS
         if behind(me, attacker):
             return REAR_ESCAPE_DRAGS
         return FRONT_ESCAPE_DRAGS if in_front(me, attacker) else ESCAPE_DRAGS

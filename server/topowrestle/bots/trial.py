@@ -126,9 +126,9 @@ def trial(logic: MatchLogic, level: str, seed: int, passive: bool = False) -> Tr
 
 def escape_trial(logic: MatchLogic, move: str, level: str, seed: int, seconds: float = 40.0) -> str:
     """One attack of ``move`` against an escaping bot: an attacker bot (seat 0) walks to the move's start
-    placement and picks it; the escaper (seat 1) at ``level`` kneels out of it with that level's human
-    timing (its reaction times drawn with ``seed``). The first attack's outcome: ``"escaped (REASON)"``
-    (``untangled``: the kneel undid it; ``stalled``: the attack stopped rising), ``"REASON before any
+    placement and picks it; the escaper (seat 1) at ``level`` escapes it (``Brain._escape_for``) with that
+    level's human timing (its reaction times drawn with ``seed``). The first attack's outcome: ``"escaped
+    (REASON)"`` (``untangled``: the escape undid it; ``stalled``: the attack stopped rising), ``"REASON before any
     escape"`` (the rules ended it before the escaper had started to move: the attacker did not make the
     hold even unopposed), ``"locked"``, or ``"no attack"`` (the move was never picked within ``seconds``, or
     the attack was still on at the end)."""

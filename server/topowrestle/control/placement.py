@@ -58,6 +58,17 @@ BACK_OUT_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
     ("pelvis_l", 0.0, (-0.5, 0.0, -0.5)),
     ("head", 0.5, (-0.9, 0.0, -0.5)),
 )
+#: The escape from arms locked round the torso from behind (a rear bear hug, under the arms): drop the
+#: weight and slip down out of the arms with one arm raised — the pelvis 0.7 m straight down, the right
+#: hand 0.6 m up (offsets as ``KNEEL_DRAGS``, reached over ``KNEEL_SECONDS``; two drags, as a player's two
+#: pointers). Kneeling, the defender's arms (over the hug) caught on the attacker's arms: its pelvis went
+#: from 0.90 m to 0.75 m and was lifted back to 0.81 m, and the escaping bots were locked in 10 of 10
+#: tries at both levels; headless, slipping out at 0.7, 1.0 or 1.5 s took both arm × torso tangles back
+#: to ≤ 0.07 of their goals (0.36).
+SLIP_OUT_DRAGS: tuple[tuple[str, float, tuple[float, float, float]], ...] = (
+    ("pelvis_l", 0.0, (0.0, 0.0, -0.7)),
+    ("hand_r", 1.0, (0.0, 0.0, 0.6)),
+)
 
 
 def attacker_root(relation: str, distance: float, defender: tuple[float, float, float]) -> tuple[float, float, float]:
