@@ -84,7 +84,7 @@ def test_a_counter_only_move_picked_by_the_attacker_is_refused_not_switched(logi
     assert logic.offers.switch("front_headlock", "arm_drag", T) is None
 
 
-@pytest.mark.parametrize(("move", "react"), [("front_headlock", 0.6), ("rear_bear_hug", 0.9)])
+@pytest.mark.parametrize(("move", "react"), [("front_headlock", 0.9), ("rear_bear_hug", 0.9)])
 def test_the_lock_timer_runs_only_while_the_snapshot_progress_is_at_the_lock_threshold(default_rules, move, react):
     """An attack launched from its start placement against the escaper bot, which starts kneeling out
     once progress reaches ``react``: the attack wobbles just under the designed state. Every snapshot
