@@ -163,21 +163,24 @@ def placement(relation: str, distance: float, opponent: tuple[float, float, floa
     return x, y, wrap(heading)
 
 
+def _seen_from(me: tuple[float, float, float], other: tuple[float, float, float]) -> tuple[float, float]:
+    """Where ``other``'s root (x, y, heading) stands in ``me``'s frame: (forward, left) metres."""
+    dx, dy = other[0] - me[0], other[1] - me[1]
+    c, s = math.cos(me[2]), math.sin(me[2])
+    return c * dx + s * dy, -s * dx + c * dy
+
+
 def behind(me: tuple[float, float, float], other: tuple[float, float, float]) -> bool:
     """Whether ``other``'s root (x, y, heading) stands behind ``me`` — within 45° of straight back, as
     a ``behind`` placement does (the side placements stand at 90°, ``front`` ahead)."""
-    dx, dy = other[0] - me[0], other[1] - me[1]
-    c, s = math.cos(me[2]), math.sin(me[2])
-    forward, left = c * dx + s * dy, -s * dx + c * dy
+    forward, left = _seen_from(me, other)
     return forward < -abs(left)
 
 
 def in_front(me: tuple[float, float, float], other: tuple[float, float, float]) -> bool:
     """Whether ``other``'s root stands in front of ``me`` — within 45° of straight ahead, as a ``front``
     placement does."""
-    dx, dy = other[0] - me[0], other[1] - me[1]
-    c, s = math.cos(me[2]), math.sin(me[2])
-    forward, left = c * dx + s * dy, -s * dx + c * dy
+    forward, left = _seen_from(me, other)
     return forward > abs(left)
 
 

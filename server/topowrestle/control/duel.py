@@ -152,6 +152,11 @@ class Wrestler:
     walking_in: int | None = 0
 
 
+def _support_center(anchors: np.ndarray) -> np.ndarray:
+    """The midpoint (2,) world xy m of the planted feet's anchors (n_feet, 2, 3): ``BalanceTask``'s support."""
+    return anchors[..., :2].reshape(-1, 2).mean(axis=0)
+
+
 def _clamp(value: float, limit: float) -> float:
     """``value`` within ±``limit`` (NaN stays NaN, as with np.clip)."""
     return value if value != value else min(max(value, -limit), limit)
@@ -335,7 +340,7 @@ class Duel:
     def _tasks(self, wrestler: int) -> list[Task]:
         w = self.wrestlers[wrestler]
         body = self.body(wrestler)
-        support_before = w.foot_anchors[..., :2].reshape(-1, 2).mean(axis=0)  # (walking glides the anchors)
+        support_before = _support_center(w.foot_anchors)  # (walking glides the anchors)
         # Only under an attack: in free play nobody presses, and both wrestlers are alike (a stance hold
         # on one of them made it settle ~100× slower than the other after a placement).
         yielding = self.compliance if wrestler == self.defender and self.move is not None else None
@@ -374,7 +379,7 @@ class Duel:
             tasks.extend(HeldGripTask(self.move.grips[k], held, self._held_dofs(self.move.grips[k]))
                          for k, held in sorted(self.held.items()))
         tasks.append(FootContactTask(self.feet, w.foot_anchors))
-        support = w.foot_anchors[..., :2].reshape(-1, 2).mean(axis=0)
+        support = _support_center(w.foot_anchors)
         tasks.append(BalanceTask(support, lead=support - support_before))
         for drag in w.drags.values():
             tasks.append(DragTask(drag.segment, drag.fraction, drag.target))
@@ -430,7 +435,7 @@ class Duel:
         if w.engaged:
             error, turn = self.placement_error()
             q = self.body(self.attacker).q
-            stance = _turned(self._stance, np.zeros(2), float(q[3])) + q[:2]
+            stance = self._stance_under(q[:2], float(q[3]))
             feet = float(np.abs(w.foot_anchors[..., :2] - stance).max())  # (the walk brings them under it)
             if (max(error, feet) <= ARRIVED_M and abs(turn) <= ARRIVED_TURN) or w.walking_in * self.dt >= ARRIVE_S:
                 w.walking_in = None
@@ -566,8 +571,13 @@ class Duel:
         headlock walked into from there stalled at 0.28 of its goal; from the standing stance it locks)."""
         glided = _turned(w.foot_anchors[..., :2], body.q[:2], turn) + step_xy
         heading = float(body.q[3]) + turn
-        stance = _turned(self._stance, np.zeros(2), heading) + body.q[:2] + step_xy
+        stance = self._stance_under(body.q[:2] + step_xy, heading)
         w.foot_anchors[..., :2] = glided + STANCE_RATE * (stance - glided)
+
+    def _stance_under(self, root_xy: np.ndarray, heading: float) -> np.ndarray:
+        """The standing stance's foot endpoints (2, 2, 2) world xy m under a root at ``root_xy`` facing
+        ``heading`` (rad)."""
+        return _turned(self._stance, np.zeros(2), heading) + root_xy
 
     def _update_pressing(self) -> None:
         """Set ``pressing`` for this tick's attacker step: nothing presses the defender chain of a tangle

@@ -249,7 +249,7 @@ class Fsm:
         location = self._locate(L, rel)
         pos = self._position(name, L, T_ab)
         return Where(location, self.node_ids[pos.path.nodes[pos.nearest]], pos.made,
-                     self._next(name, pos), self._switches(name, pos), tuple(self.counters(location.node)),
+                     self._next(name), self._switches(name, pos), tuple(self.counters(location.node)),
                      tuple(float(f) for f in pos.formation))
 
     def attacks(self, node: str | None) -> list[str]:
@@ -317,7 +317,7 @@ class Fsm:
             return _Position(path, j, None, (), 1.0, nearest, 1.0, x)
         return _Position(path, i, j, path.edge_targets[e], fe, nearest, made, x)
 
-    def _next(self, name: str, pos: _Position) -> tuple[Tangle, ...]:
+    def _next(self, name: str) -> tuple[Tangle, ...]:
         """What the attacker tracks: the move's target configuration — all its tangles — wherever the
         attack stands on its path (§4.4: "once the attack is specified, the attacker tries to tangle
         its body with the defender's body according to the target configuration", T_d of eq. 13). The
@@ -330,8 +330,7 @@ class Fsm:
         tangle at 0.68, the arm round the head never tracked: 0.56, 4 of 9 shape checks); moving on
         past half an edge, tangles tracked in the builder's order instead of together left the front
         headlock at 2 of 7 shape checks and a half nelson at 0.64 (docs/fsm.md §5)."""
-        del pos  # where the attack stands does not change its target
-        return self._moves[name].tangles
+        return self.move(name).tangles  # (an unknown name: FsmError)
 
     def _secured(self, pos: _Position) -> Node:
         """The state an attack at ``pos`` has secured: its path node, or a transit state's base."""
@@ -350,9 +349,10 @@ class Fsm:
         return self._position(name, self.tangle_list(T_ab), T_ab).made
 
     def next_tangles(self, name: str, T_ab: np.ndarray) -> tuple[Tangle, ...]:
-        """What the attacker should track now: the next edge's targets (the move's tangles of the state
-        the edge leads to), or all the move's tangles at (or off the path near) its designed state."""
-        return self._next(name, self._position(name, self.tangle_list(T_ab), T_ab))
+        """What the attacker should track now: the move's whole target configuration, wherever T_ab stands
+        on its path (``_next``)."""
+        del T_ab  # where the attack stands does not change its target (kept: the query's signature)
+        return self._next(name)
 
     def path_node(self, name: str, T_ab: np.ndarray) -> str:
         """The node of ``name``'s own path nearest to T_ab (L∞): where the attack stands on its way."""
